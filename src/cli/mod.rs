@@ -1,0 +1,90 @@
+//! clap definitions and dispatch; one file per command.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod bench_edges;
+mod detect;
+mod edges;
+mod enroll;
+mod eval_edges;
+mod eval_faces;
+mod gallery_cmd;
+mod identify;
+mod lines;
+mod verify;
+mod wavelet;
+
+/// wavegate: face verification for security checkpoints, built on a fast lifting-wavelet
+/// edge detector.
+///
+/// Exit codes: 0 success (or accepted / identified), 1 rejected / unknown, 2 error.
+#[derive(Debug, Parser)]
+#[command(name = "wavegate", version, about, long_about = None)]
+pub struct Cli {
+    /// Print machine-readable JSON on stdout (errors too, as {"error": "..."}).
+    #[arg(long, global = true)]
+    pub json: bool,
+
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Check a claimed identity against the gallery (exit 0 accepted, 1 rejected, 2 error).
+    Verify(verify::Args),
+    /// Find who is in the image among enrolled staff (exit 0 identified, 1 unknown).
+    Identify(identify::Args),
+    /// Enrol staff into a gallery (refits the model and recalibrates the threshold).
+    Enroll(enroll::Args),
+    /// Inspect and maintain a gallery: list, show, remove, check, refit.
+    Gallery(gallery_cmd::Args),
+    /// Find faces in a whole frame and print (and optionally draw) their boxes.
+    Detect(detect::Args),
+    /// Draw the characteristic lines of a face over it.
+    Lines(lines::Args),
+    /// Write the edge map of an image as an 8-bit grey PNG.
+    Edges(edges::Args),
+    /// Write the wavelet decomposition of an image as the classic mosaic picture.
+    Wavelet(wavelet::Args),
+    /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
+    #[command(subcommand)]
+    Eval(EvalCommand),
+    /// Time detectors and transforms (single thread, decoding excluded).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum EvalCommand {
+    /// BSDS500 boundary benchmark: ODS, OIS and AP per detector.
+    Edges(eval_edges::Args),
+    /// Face recognition protocols: att-5-5, att-open, loo, split:K.
+    Faces(eval_faces::Args),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Time every edge detector and wavelet transform on one image.
+    Edges(bench_edges::Args),
+}
+
+/// Runs the parsed command; `Err` means exit code 2.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    let json = cli.json;
+    match cli.command {
+        Command::Verify(a) => verify::run(a, json),
+        Command::Identify(a) => identify::run(a, json),
+        Command::Enroll(a) => enroll::run(a, json),
+        Command::Gallery(a) => gallery_cmd::run(a, json),
+        Command::Detect(a) => detect::run(a, json),
+        Command::Lines(a) => lines::run(a, json),
+        Command::Edges(a) => edges::run(a, json),
+        Command::Wavelet(a) => wavelet::run(a, json),
+        Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
+        Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
+        Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
+    }
+}

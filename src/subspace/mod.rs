@@ -1,0 +1,1 @@
+//! subspace (in progress).

@@ -1,0 +1,1 @@
+//! wavelet (in progress).
