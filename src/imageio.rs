@@ -217,8 +217,10 @@ mod tests {
 
     #[test]
     fn limits_checked_before_decode() {
-        let mut limits = Limits::default();
-        limits.max_width = 10;
+        let limits = Limits {
+            max_width: 10,
+            ..Limits::default()
+        };
         let err = decode_grey(&pgm(50, 5), Path::new("big.pgm"), &limits).unwrap_err();
         assert!(matches!(err, Error::TooLarge { .. }), "{err}");
         // A header that claims a huge image with no data behind it is refused by its header.

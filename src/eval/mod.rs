@@ -1,1 +1,4 @@
-//! eval (in progress).
+//! Measurement: the BSDS500 boundary benchmark and the biometric metrics.
+
+pub mod biometric;
+pub mod bsds;

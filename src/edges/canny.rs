@@ -1,0 +1,1 @@
+//! canny (in progress).

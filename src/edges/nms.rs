@@ -1,0 +1,1 @@
+//! nms (in progress).

@@ -1,0 +1,1 @@
+//! prewitt (in progress).

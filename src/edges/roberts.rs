@@ -1,0 +1,1 @@
+//! roberts (in progress).

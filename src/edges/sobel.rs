@@ -1,0 +1,1 @@
+//! sobel (in progress).

@@ -1,0 +1,1 @@
+//! Biometric metrics (in progress).

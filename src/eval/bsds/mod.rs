@@ -1,0 +1,1 @@
+//! BSDS500 boundary benchmark (in progress).

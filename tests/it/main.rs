@@ -1,0 +1,9 @@
+//! All integration tests in one binary (one link, one run); one module per area.
+
+mod bsds;
+mod checkpoint;
+mod classical;
+mod cli_edges;
+mod faces;
+mod subspace;
+mod wavelet;
