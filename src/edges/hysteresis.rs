@@ -1,1 +1,340 @@
-//! hysteresis (in progress).
+//! Hysteresis thresholding of a thinned edge-strength plane into a 0/255 binary edge map, and
+//! automatic choice of the two thresholds from the strength histogram.
+//!
+//! A pixel is an edge when its strength is `>= high`, or when it is `>= low` and 8-connected
+//! through pixels `>= low` to such a strong pixel.
+
+use crate::plane::Plane;
+
+/// The two hysteresis thresholds, on the scale of the thinned strength.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thresholds {
+    /// Weak threshold: pixels at or above it are kept when connected to a strong pixel.
+    pub low: f32,
+    /// Strong threshold: pixels at or above it are always edges.
+    pub high: f32,
+}
+
+/// How [`auto_thresholds_with`] picks the thresholds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoThresholdOptions {
+    /// `high` is this quantile (in (0, 1)) of the nonzero thinned strengths: with 0.8, 20 %
+    /// of the ridge pixels are strong seeds.
+    pub high_quantile: f32,
+    /// `low = low_ratio × high` (in (0, 1]).
+    pub low_ratio: f32,
+}
+
+impl Default for AutoThresholdOptions {
+    /// `high_quantile` 0.8, `low_ratio` 0.4 (the usual Canny ratio of 2.5 between the two).
+    fn default() -> Self {
+        AutoThresholdOptions {
+            high_quantile: 0.8,
+            low_ratio: 0.4,
+        }
+    }
+}
+
+/// Number of histogram bins [`auto_thresholds_with`] uses between 0 and the largest strength.
+pub const HISTOGRAM_BINS: usize = 1024;
+
+/// [`auto_thresholds_with`] with the default options.
+pub fn auto_thresholds(thinned: &Plane<f32>) -> Thresholds {
+    auto_thresholds_with(thinned, &AutoThresholdOptions::default())
+}
+
+/// Thresholds from the histogram of the nonzero (positive, finite) thinned strengths.
+///
+/// `high` is the upper edge of the histogram bin (of [`HISTOGRAM_BINS`] equal bins over
+/// `[0, max]`) in which the cumulative count first reaches `high_quantile` of the nonzero
+/// pixels, so it is within `max / HISTOGRAM_BINS` above the exact quantile; `low` is
+/// `low_ratio × high`. Options out of range are clamped into it (a quantile into [0, 1], a
+/// ratio into [0, 1]; NaN counts as the default). A plane without a positive strength gives
+/// `low = high = +∞`, so that hysteresis marks nothing.
+pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions) -> Thresholds {
+    let defaults = AutoThresholdOptions::default();
+    let quantile = if options.high_quantile.is_nan() {
+        defaults.high_quantile
+    } else {
+        options.high_quantile.clamp(0.0, 1.0)
+    };
+    let ratio = if options.low_ratio.is_nan() {
+        defaults.low_ratio
+    } else {
+        options.low_ratio.clamp(0.0, 1.0)
+    };
+    let positive = |v: f32| v > 0.0 && v.is_finite();
+    let max = thinned
+        .data()
+        .iter()
+        .copied()
+        .filter(|&v| positive(v))
+        .fold(0.0f32, f32::max);
+    if max <= 0.0 {
+        return Thresholds {
+            low: f32::INFINITY,
+            high: f32::INFINITY,
+        };
+    }
+    let mut histogram = [0u32; HISTOGRAM_BINS];
+    let scale = HISTOGRAM_BINS as f32 / max;
+    let mut count = 0u64;
+    for &v in thinned.data() {
+        if positive(v) {
+            // v <= max so the index is at most HISTOGRAM_BINS; the min folds max into the top bin.
+            let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1);
+            histogram[bin] += 1;
+            count += 1;
+        }
+    }
+    let target = (quantile as f64 * count as f64).ceil().max(1.0) as u64;
+    let mut cumulative = 0u64;
+    let mut bin = HISTOGRAM_BINS - 1;
+    for (i, &n) in histogram.iter().enumerate() {
+        cumulative += u64::from(n);
+        if cumulative >= target {
+            bin = i;
+            break;
+        }
+    }
+    let high = (bin + 1) as f32 * (max / HISTOGRAM_BINS as f32);
+    Thresholds {
+        low: ratio * high,
+        high,
+    }
+}
+
+/// The 0/255 edge map of `thinned` by hysteresis with the thresholds `t`.
+///
+/// A `low` above `high` is treated as `high` (only strong pixels are edges); NaN strengths are
+/// never edges.
+///
+/// ```
+/// use wavegate::edges::hysteresis::{hysteresis, Thresholds};
+/// use wavegate::Plane;
+/// let thin = Plane::from_vec(5, 1, vec![0.0, 3.0, 9.0, 3.0, 1.0]).unwrap();
+/// let edges = hysteresis(&thin, Thresholds { low: 2.0, high: 8.0 });
+/// assert_eq!(edges.row(0), &[0, 255, 255, 255, 0]);
+/// ```
+pub fn hysteresis(thinned: &Plane<f32>, t: Thresholds) -> Plane<u8> {
+    let mut out = Plane::new(0, 0);
+    hysteresis_into(thinned, t, &mut out);
+    out
+}
+
+/// [`hysteresis`] writing into `out`, resized to the input's size (its allocation is reused).
+pub fn hysteresis_into(thinned: &Plane<f32>, t: Thresholds, out: &mut Plane<u8>) {
+    let (w, h) = thinned.dims();
+    out.reshape(w, h, 0);
+    let high = t.high;
+    let low = if t.low > t.high { t.high } else { t.low };
+    let s = thinned.data();
+    let o = out.data_mut();
+    let mut stack: Vec<usize> = Vec::new();
+    for seed in 0..s.len() {
+        let strong = s[seed] >= high;
+        if !strong || o[seed] != 0 {
+            continue;
+        }
+        o[seed] = 255;
+        stack.push(seed);
+        while let Some(i) = stack.pop() {
+            let (x, y) = (i % w, i / w);
+            let x0 = x.saturating_sub(1);
+            let x1 = (x + 1).min(w - 1);
+            let y0 = y.saturating_sub(1);
+            let y1 = (y + 1).min(h - 1);
+            for ny in y0..=y1 {
+                let row = ny * w;
+                for j in row + x0..=row + x1 {
+                    if o[j] == 0 && s[j] >= low {
+                        o[j] = 255;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Slow obvious reference: repeat "mark weak pixels with a marked 8-neighbour" until
+    /// nothing changes.
+    fn hysteresis_reference(s: &Plane<f32>, t: Thresholds) -> Plane<u8> {
+        let (w, h) = s.dims();
+        let low = t.low.min(t.high);
+        let mut out = s.map(|v| if v >= t.high { 255u8 } else { 0 });
+        loop {
+            let mut changed = false;
+            for y in 0..h {
+                for x in 0..w {
+                    let weak = s.get(x, y) >= low;
+                    if out.get(x, y) != 0 || !weak {
+                        continue;
+                    }
+                    let near = (y.saturating_sub(1)..=(y + 1).min(h - 1)).any(|ny| {
+                        (x.saturating_sub(1)..=(x + 1).min(w - 1)).any(|nx| out.get(nx, ny) != 0)
+                    });
+                    if near {
+                        out.set(x, y, 255);
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                return out;
+            }
+        }
+    }
+
+    #[test]
+    fn weak_pixels_follow_strong_ones_in_all_eight_directions() {
+        // A weak ring around a strong centre, plus an isolated weak pixel at the corner.
+        #[rustfmt::skip]
+        let s = Plane::from_vec(5, 5, vec![
+            3.0, 0.0, 0.0, 0.0, 0.0,
+            0.0, 3.0, 3.0, 3.0, 0.0,
+            0.0, 3.0, 9.0, 3.0, 0.0,
+            0.0, 3.0, 3.0, 3.0, 0.0,
+            0.0, 0.0, 0.0, 0.0, 0.0,
+        ]).unwrap();
+        let out = hysteresis(
+            &s,
+            Thresholds {
+                low: 2.0,
+                high: 5.0,
+            },
+        );
+        #[rustfmt::skip]
+        let expected = vec![
+            255, 0, 0, 0, 0,
+            0, 255, 255, 255, 0,
+            0, 255, 255, 255, 0,
+            0, 255, 255, 255, 0,
+            0, 0, 0, 0, 0,
+        ];
+        assert_eq!(
+            out.data(),
+            expected.as_slice(),
+            "corner is reached diagonally"
+        );
+        // Without the strong centre nothing is an edge.
+        let out = hysteresis(
+            &s,
+            Thresholds {
+                low: 2.0,
+                high: 10.0,
+            },
+        );
+        assert!(out.data().iter().all(|&v| v == 0));
+    }
+
+    #[test]
+    fn chain_reaching_upwards_is_followed() {
+        // The weak chain leaves the seed upwards and to the upper right: the directions
+        // imageproc's canny does not follow.
+        #[rustfmt::skip]
+        let s = Plane::from_vec(4, 4, vec![
+            0.0, 0.0, 0.0, 3.0,
+            0.0, 0.0, 3.0, 0.0,
+            0.0, 3.0, 0.0, 0.0,
+            0.0, 9.0, 0.0, 0.0,
+        ]).unwrap();
+        let out = hysteresis(
+            &s,
+            Thresholds {
+                low: 1.0,
+                high: 5.0,
+            },
+        );
+        assert_eq!(out.data().iter().filter(|&&v| v == 255).count(), 4);
+    }
+
+    #[test]
+    fn low_above_high_and_nan_are_safe() {
+        let s = Plane::from_vec(3, 1, vec![f32::NAN, 6.0, 4.0]).unwrap();
+        let out = hysteresis(
+            &s,
+            Thresholds {
+                low: 9.0,
+                high: 5.0,
+            },
+        );
+        assert_eq!(out.row(0), &[0, 255, 0]);
+        assert_eq!(
+            hysteresis(
+                &Plane::new(0, 0),
+                Thresholds {
+                    low: 1.0,
+                    high: 2.0
+                }
+            )
+            .dims(),
+            (0, 0)
+        );
+    }
+
+    #[test]
+    fn matches_fixed_point_reference_on_random_planes() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..30 {
+            let (w, h) = (1 + (next() % 23) as usize, 1 + (next() % 19) as usize);
+            let s = Plane::from_fn(w, h, |_, _| (next() % 10) as f32);
+            let t = Thresholds {
+                low: 3.0,
+                high: 8.0,
+            };
+            assert_eq!(hysteresis(&s, t), hysteresis_reference(&s, t));
+        }
+    }
+
+    #[test]
+    fn auto_thresholds_match_the_sorted_quantile() {
+        let mut state = 0x1234_5678_9abc_def1_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let s = Plane::from_fn(64, 48, |_, _| {
+            let r = next();
+            if r % 3 == 0 {
+                0.0
+            } else {
+                (r >> 20) as f32 / (1u64 << 44) as f32 * 500.0
+            }
+        });
+        let mut nonzero: Vec<f32> = s.data().iter().copied().filter(|&v| v > 0.0).collect();
+        nonzero.sort_by(f32::total_cmp);
+        let max = *nonzero.last().unwrap();
+        let exact = nonzero[(0.8 * nonzero.len() as f64).ceil() as usize - 1];
+        let t = auto_thresholds(&s);
+        let bin = max / HISTOGRAM_BINS as f32;
+        assert!(
+            t.high >= exact && t.high <= exact + bin * 1.01,
+            "{t:?} vs {exact}"
+        );
+        assert!((t.low - 0.4 * t.high).abs() < 1e-4);
+        // Fraction of nonzero pixels below high is close to the requested quantile.
+        let below = nonzero.iter().filter(|&&v| v < t.high).count() as f32 / nonzero.len() as f32;
+        assert!((below - 0.8).abs() < 0.01, "{below}");
+    }
+
+    #[test]
+    fn auto_thresholds_of_an_empty_map_mark_nothing() {
+        let s = Plane::new(8, 8);
+        let t = auto_thresholds(&s);
+        assert!(t.high.is_infinite());
+        assert!(hysteresis(&s, t).data().iter().all(|&v| v == 0));
+    }
+}

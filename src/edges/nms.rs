@@ -1,1 +1,196 @@
-//! nms (in progress).
+//! Non-maximum suppression: thins an edge-strength plane to one-pixel ridges by keeping only
+//! the pixels that are local maxima along their gradient direction.
+//!
+//! The gradient direction `atan2(gy, gx)` is quantised to one of four sectors (0°, 45°, 90°,
+//! 135°, each ±22.5°) and a pixel keeps its strength when it is at least as strong as both
+//! neighbours along that direction; otherwise it becomes 0. Ties are kept (`>=` on both sides),
+//! exactly as `imageproc::edges::canny` does, so the two agree pixel for pixel. The sector test
+//! uses `tan 22.5° = √2 − 1` and `tan 67.5° = √2 + 1` on `|gx|`, `|gy|` instead of `atan2`.
+//!
+//! Border: the one-pixel frame of the output is 0 (a frame pixel lacks a neighbour on one side
+//! of some directions), again as imageproc does.
+
+use crate::edges::EdgeMap;
+use crate::plane::Plane;
+
+/// `tan(22.5°)`: below this `|gy| / |gx|` the gradient is horizontal.
+const TAN_22_5: f32 = std::f32::consts::SQRT_2 - 1.0;
+/// `tan(67.5°)`: above this `|gy| / |gx|` the gradient is vertical.
+const TAN_67_5: f32 = std::f32::consts::SQRT_2 + 1.0;
+
+/// The thinned strength: `map.strength` where it is a maximum along the gradient, else 0.
+///
+/// Panics if the three planes of `map` differ in size (a caller bug: every detector in this
+/// module builds them equal).
+///
+/// ```
+/// use wavegate::edges::{EdgeMap, nms::non_max_suppression};
+/// use wavegate::Plane;
+/// // A vertical ridge of strength with a horizontal gradient: only the ridge column stays.
+/// let strength = Plane::from_fn(5, 3, |x, _| [1.0, 2.0, 5.0, 2.0, 1.0][x]);
+/// let map = EdgeMap { strength, gx: Plane::filled(5, 3, 1.0), gy: Plane::new(5, 3) };
+/// let thin = non_max_suppression(&map);
+/// assert_eq!(thin.row(1), &[0.0, 0.0, 5.0, 0.0, 0.0]);
+/// ```
+#[track_caller]
+pub fn non_max_suppression(map: &EdgeMap) -> Plane<f32> {
+    let mut out = Plane::new(0, 0);
+    non_max_suppression_into(map, &mut out);
+    out
+}
+
+/// [`non_max_suppression`] writing into `out`, which is resized to the map's size (its
+/// allocation is reused).
+#[track_caller]
+pub fn non_max_suppression_into(map: &EdgeMap, out: &mut Plane<f32>) {
+    let (w, h) = map.strength.dims();
+    assert!(
+        map.gx.dims() == (w, h) && map.gy.dims() == (w, h),
+        "edge map planes differ in size: strength {:?}, gx {:?}, gy {:?}",
+        map.strength.dims(),
+        map.gx.dims(),
+        map.gy.dims()
+    );
+    out.reshape(w, h, 0.0);
+    if w < 3 || h < 3 {
+        return;
+    }
+    let s = map.strength.data();
+    for y in 1..h - 1 {
+        let gx_row = map.gx.row(y);
+        let gy_row = map.gy.row(y);
+        let up = &s[(y - 1) * w..y * w];
+        let mid = &s[y * w..(y + 1) * w];
+        let down = &s[(y + 1) * w..(y + 2) * w];
+        let out_row = out.row_mut(y);
+        for x in 1..w - 1 {
+            let v = mid[x];
+            if v <= 0.0 {
+                continue; // zero (or negative/NaN) strength never survives as an edge
+            }
+            let (gx, gy) = (gx_row[x], gy_row[x]);
+            let (ax, ay) = (gx.abs(), gy.abs());
+            // A zero gradient counts as horizontal, as atan2(0, 0) = 0 does.
+            let (n1, n2) = if ay < TAN_22_5 * ax || ay == 0.0 {
+                (mid[x - 1], mid[x + 1])
+            } else if ay > TAN_67_5 * ax {
+                (up[x], down[x])
+            } else if (gx > 0.0) == (gy > 0.0) {
+                // Gradient towards down-right (y grows downwards) or up-left.
+                (down[x + 1], up[x - 1])
+            } else {
+                (down[x - 1], up[x + 1])
+            };
+            if v >= n1 && v >= n2 {
+                out_row[x] = v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map_from(strength: Plane<f32>, gx: f32, gy: f32) -> EdgeMap {
+        let (w, h) = strength.dims();
+        EdgeMap {
+            strength,
+            gx: Plane::filled(w, h, gx),
+            gy: Plane::filled(w, h, gy),
+        }
+    }
+
+    /// Slow obvious reference: the sector from `atan2` in degrees, as imageproc does.
+    fn nms_reference(map: &EdgeMap) -> Plane<f32> {
+        let (w, h) = map.strength.dims();
+        let s = |x: usize, y: usize| map.strength.get(x, y);
+        Plane::from_fn(w, h, |x, y| {
+            if x == 0 || y == 0 || x + 1 >= w || y + 1 >= h {
+                return 0.0;
+            }
+            let mut angle = map.gy.get(x, y).atan2(map.gx.get(x, y)).to_degrees();
+            if angle < 0.0 {
+                angle += 180.0;
+            }
+            let (a, b) = if !(22.5..157.5).contains(&angle) {
+                (s(x - 1, y), s(x + 1, y))
+            } else if angle < 67.5 {
+                (s(x + 1, y + 1), s(x - 1, y - 1))
+            } else if angle < 112.5 {
+                (s(x, y - 1), s(x, y + 1))
+            } else {
+                (s(x - 1, y + 1), s(x + 1, y - 1))
+            };
+            let v = s(x, y);
+            if v > 0.0 && v >= a && v >= b { v } else { 0.0 }
+        })
+    }
+
+    #[test]
+    fn keeps_a_horizontal_ridge_under_a_vertical_gradient() {
+        let strength = Plane::from_fn(4, 5, |_, y| [0.5, 3.0, 7.0, 3.0, 0.5][y]);
+        let thin = non_max_suppression(&map_from(strength, 0.0, -2.0));
+        assert_eq!(thin.data().iter().filter(|&&v| v != 0.0).count(), 2);
+        assert_eq!(thin.row(2), &[0.0, 7.0, 7.0, 0.0]);
+    }
+
+    #[test]
+    fn diagonal_gradient_compares_diagonal_neighbours() {
+        // Strength grows along the anti-diagonal; gradient (1, 1) compares (x±1, y±1).
+        #[rustfmt::skip]
+        let strength = Plane::from_vec(3, 3, vec![
+            9.0, 1.0, 1.0,
+            1.0, 5.0, 1.0,
+            1.0, 1.0, 1.0,
+        ]).unwrap();
+        let thin = non_max_suppression(&map_from(strength.clone(), 1.0, 1.0));
+        assert_eq!(thin.get(1, 1), 0.0, "(0,0) is stronger along the gradient");
+        // With gradient (1, -1) the comparison is with (0,2) and (2,0): the centre survives.
+        let thin = non_max_suppression(&map_from(strength, 1.0, -1.0));
+        assert_eq!(thin.get(1, 1), 5.0);
+    }
+
+    #[test]
+    fn ties_are_kept_and_frame_is_zero() {
+        let strength = Plane::filled(4, 4, 2.0);
+        let thin = non_max_suppression(&map_from(strength, 1.0, 0.0));
+        #[rustfmt::skip]
+        let expected = vec![
+            0.0, 0.0, 0.0, 0.0,
+            0.0, 2.0, 2.0, 0.0,
+            0.0, 2.0, 2.0, 0.0,
+            0.0, 0.0, 0.0, 0.0,
+        ];
+        assert_eq!(thin.data(), expected.as_slice());
+    }
+
+    #[test]
+    fn tiny_planes_do_not_panic() {
+        for (w, h) in [(0, 0), (1, 1), (2, 5), (5, 2)] {
+            let thin = non_max_suppression(&EdgeMap::new(w, h));
+            assert_eq!(thin.dims(), (w, h));
+        }
+    }
+
+    #[test]
+    fn matches_atan2_reference_on_random_maps() {
+        // Small xorshift so the test needs no extra crate; fixed seed.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..20 {
+            let (w, h) = (17, 13);
+            // Integer gradients as Sobel gives them, magnitudes from a few levels (many ties).
+            let gx = Plane::from_fn(w, h, |_, _| (next() % 41) as f32 - 20.0);
+            let gy = Plane::from_fn(w, h, |_, _| (next() % 41) as f32 - 20.0);
+            let strength = Plane::from_fn(w, h, |_, _| (next() % 6) as f32);
+            let map = EdgeMap { strength, gx, gy };
+            assert_eq!(non_max_suppression(&map), nms_reference(&map));
+        }
+    }
+}
