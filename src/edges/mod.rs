@@ -16,6 +16,47 @@ pub mod wavelet_edges;
 
 use crate::plane::Plane;
 
+/// How a gradient's two components combine into one strength.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Norm {
+    /// `|gx| + |gy|` (cheaper; OpenCV's default for Canny).
+    L1,
+    /// `sqrt(gx² + gy²)` (the Euclidean length; imageproc's choice).
+    #[default]
+    L2,
+}
+
+impl Norm {
+    /// The strength of the gradient `(gx, gy)` under this norm.
+    #[inline]
+    pub fn of(self, gx: f32, gy: f32) -> f32 {
+        match self {
+            Norm::L1 => gx.abs() + gy.abs(),
+            Norm::L2 => (gx * gx + gy * gy).sqrt(),
+        }
+    }
+}
+
+/// Integer gradient components of an 8-bit image (Sobel, Prewitt), as OpenCV's `CV_16S`
+/// output of `Sobel(dx=1)` and `Sobel(dy=1)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntGradients {
+    /// Horizontal component (positive when intensity grows to the right).
+    pub gx: Plane<i16>,
+    /// Vertical component (positive when intensity grows downwards).
+    pub gy: Plane<i16>,
+}
+
+impl IntGradients {
+    /// Zero gradients of the given size, for `_into` functions to fill.
+    pub fn new(width: usize, height: usize) -> Self {
+        IntGradients {
+            gx: Plane::new(width, height),
+            gy: Plane::new(width, height),
+        }
+    }
+}
+
 /// Grey-level edge strength with the gradient that gives its orientation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EdgeMap {
