@@ -4,6 +4,7 @@
 //! A pixel is an edge when its strength is `>= high`, or when it is `>= low` and 8-connected
 //! through pixels `>= low` to such a strong pixel.
 
+use crate::error::{Error, Result};
 use crate::plane::Plane;
 
 /// The two hysteresis thresholds, on the scale of the thinned strength.
@@ -31,6 +32,56 @@ impl Default for AutoThresholdOptions {
         AutoThresholdOptions {
             high_quantile: 0.8,
             low_ratio: 0.4,
+        }
+    }
+}
+
+/// Where a detector's hysteresis thresholds come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ThresholdChoice {
+    /// From the histogram of the thinned strengths of each frame ([`auto_thresholds_with`]).
+    Auto(AutoThresholdOptions),
+    /// The same thresholds for every frame.
+    Fixed(Thresholds),
+}
+
+impl Default for ThresholdChoice {
+    /// Automatic, with the default options.
+    fn default() -> Self {
+        ThresholdChoice::Auto(AutoThresholdOptions::default())
+    }
+}
+
+impl ThresholdChoice {
+    /// The thresholds for this thinned plane.
+    pub fn resolve(&self, thinned: &Plane<f32>) -> Thresholds {
+        match self {
+            ThresholdChoice::Auto(options) => auto_thresholds_with(thinned, options),
+            ThresholdChoice::Fixed(t) => *t,
+        }
+    }
+
+    /// Checks fixed thresholds: finite, `0 <= low <= high`, `high > 0`.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            ThresholdChoice::Auto(_) => Ok(()),
+            ThresholdChoice::Fixed(t) => {
+                if !(t.high > 0.0 && t.high.is_finite()) {
+                    return Err(Error::Parameter {
+                        name: "high threshold",
+                        value: t.high.to_string(),
+                        expected: "a finite number above 0",
+                    });
+                }
+                if !(t.low >= 0.0 && t.low <= t.high) {
+                    return Err(Error::Parameter {
+                        name: "low threshold",
+                        value: t.low.to_string(),
+                        expected: "a number between 0 and the high threshold",
+                    });
+                }
+                Ok(())
+            }
         }
     }
 }

@@ -6,6 +6,7 @@
 //! ([`nms`] thinning, then [`hysteresis`]).
 
 pub mod canny;
+pub mod gaussian;
 pub mod hysteresis;
 pub mod log;
 pub mod nms;

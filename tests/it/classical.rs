@@ -94,3 +94,82 @@ fn round_trip_through_gray_image_keeps_pixels() {
         assert_eq!(from_gray_image(&to_gray_image(&img)), img);
     }
 }
+
+/// imageproc 0.27's hysteresis loop, replayed verbatim (six neighbours, interior seeds), so
+/// that the comparison isolates the stages before it.
+fn imageproc_six_neighbour_hysteresis(thinned: &Plane<f32>, low: f32, high: f32) -> Plane<u8> {
+    let (w, h) = thinned.dims();
+    let mut out = Plane::new(w, h);
+    if w < 2 || h < 2 {
+        return out;
+    }
+    let mut stack = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            if thinned.get(x, y) >= high && out.get(x, y) == 0 {
+                out.set(x, y, 255);
+                stack.push((x, y));
+                while let Some((nx, ny)) = stack.pop() {
+                    let near = [
+                        (nx + 1, ny),
+                        (nx + 1, ny + 1),
+                        (nx, ny + 1),
+                        (nx - 1, ny - 1),
+                        (nx - 1, ny),
+                        (nx - 1, ny + 1),
+                    ];
+                    for (qx, qy) in near {
+                        if thinned.get(qx, qy) >= low && out.get(qx, qy) == 0 {
+                            out.set(qx, qy, 255);
+                            stack.push((qx, qy));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Smooth-ish random images (random blocks plus noise) so that Canny finds real contours.
+fn canny_images(seed: u64) -> Vec<Plane<u8>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for &(w, h) in &[(3, 3), (9, 4), (40, 30), (97, 61), (128, 96)] {
+        let cell = rng.random_range(4..12);
+        let levels: Vec<u8> = (0..97).map(|_| rng.random()).collect();
+        out.push(Plane::from_fn(w, h, |x, y| {
+            let base = levels[((x / cell) * 13 + (y / cell) * 5) % 97];
+            base.saturating_add(rng.random_range(0..24))
+        }));
+        out.push(Plane::from_fn(w, h, |_, _| rng.random::<u8>()));
+    }
+    out
+}
+
+#[test]
+fn canny_equals_imageproc_up_to_the_documented_hysteresis_difference() {
+    use wavegate::edges::canny::{CannyOptions, canny};
+    use wavegate::edges::hysteresis::{ThresholdChoice, Thresholds};
+    let mut extra_pixels = 0usize;
+    for img in canny_images(5) {
+        for (low, high) in [(20.0f32, 60.0f32), (50.0, 150.0), (100.0, 120.0)] {
+            let options = CannyOptions {
+                thresholds: ThresholdChoice::Fixed(Thresholds { low, high }),
+                ..CannyOptions::default()
+            };
+            let ours = canny(&img, &options).unwrap();
+            let theirs = from_gray_image(&imageproc::edges::canny(&to_gray_image(&img), low, high));
+            // Same blur, Sobel and NMS: replaying imageproc's hysteresis gives its output.
+            let replay = imageproc_six_neighbour_hysteresis(&ours.thinned, low, high);
+            assert_eq!(replay, theirs, "{:?} {low}/{high}", img.dims());
+            // Full 8-connectivity only adds pixels.
+            for (&a, &b) in ours.edges.data().iter().zip(theirs.data()) {
+                assert!(a >= b, "imageproc edge missing from ours");
+                extra_pixels += usize::from(a > b);
+            }
+        }
+    }
+    // The difference is real on these images (otherwise the test would not show it).
+    assert!(extra_pixels > 0);
+}
