@@ -128,3 +128,120 @@ impl Method {
         }
     }
 }
+
+/// The Sobel-family detectors' default options, shared by the dispatcher.
+fn gradient_defaults() -> sobel::GradientOptions {
+    sobel::GradientOptions::default()
+}
+
+/// The edge map of `method` with its default options.
+///
+/// For Sobel, Prewitt and Roberts the gradient and its L2 strength; for Canny the
+/// pre-threshold response, the Sobel map of the Gaussian-smoothed image (not yet thinned, so
+/// that [`nms::non_max_suppression`] of it is Canny's thinned strength); for LoG the
+/// zero-crossing strength with the gradient of the smoothed image; for the wavelet detector
+/// [`wavelet_edges::wavelet_edges`] with its defaults.
+///
+/// ```
+/// use wavegate::edges::{detect, Method};
+/// use wavegate::Plane;
+/// let img = Plane::from_fn(16, 16, |x, _| if x >= 8 { 255u8 } else { 0 });
+/// let map = detect(Method::Sobel, &img)?;
+/// assert!(map.strength.get(8, 8) > 0.0 && map.strength.get(2, 8) == 0.0);
+/// # Ok::<(), wavegate::Error>(())
+/// ```
+pub fn detect(method: Method, input: &Plane<u8>) -> crate::Result<EdgeMap> {
+    Ok(match method {
+        Method::Wavelet => wavelet_edges::wavelet_edges(input, &Default::default())?,
+        Method::Sobel => sobel::sobel(input, &gradient_defaults()),
+        Method::Prewitt => prewitt::prewitt(input, &gradient_defaults()),
+        Method::Roberts => roberts::roberts(input, &roberts::RobertsOptions::default()),
+        Method::Canny => canny::canny_edge_map(input, &canny::CannyOptions::default())?,
+        Method::Log => log::log_edge_map(input, &log::LogOptions::default())?,
+    })
+}
+
+/// The 0/255 edge map of `method` with its default options.
+///
+/// Canny and LoG run their own pipelines ([`canny::canny`], [`log::log_edges`]); the others
+/// (wavelet included) are thinned with [`nms::non_max_suppression`] and thresholded by
+/// [`hysteresis::hysteresis`] with [`hysteresis::auto_thresholds`].
+pub fn binary(method: Method, input: &Plane<u8>) -> crate::Result<Plane<u8>> {
+    match method {
+        Method::Canny => Ok(canny::canny(input, &canny::CannyOptions::default())?.edges),
+        Method::Log => Ok(log::log_edges(input, &log::LogOptions::default())?.edges),
+        _ => {
+            let thinned = nms::non_max_suppression(&detect(method, input)?);
+            let t = hysteresis::auto_thresholds(&thinned);
+            Ok(hysteresis::hysteresis(&thinned, t))
+        }
+    }
+}
+
+/// How [`soft_boundaries_with`] scales the thinned strength into [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftOptions {
+    /// The strength at this quantile of the image's nonzero thinned strengths maps to 1
+    /// (everything above saturates at 1). Default 0.99: robust to a few outliers, unlike the
+    /// maximum, and per image, so that one threshold suits images of different contrast.
+    pub saturation_quantile: f32,
+}
+
+impl Default for SoftOptions {
+    fn default() -> Self {
+        SoftOptions {
+            saturation_quantile: 0.99,
+        }
+    }
+}
+
+/// [`soft_boundaries_with`] with the default options: the map the BSDS benchmark scores.
+pub fn soft_boundaries(method: Method, input: &Plane<u8>) -> crate::Result<Plane<f32>> {
+    soft_boundaries_with(method, input, &SoftOptions::default())
+}
+
+/// A thin soft boundary map in [0, 1] for `method`.
+///
+/// The thinned strength — [`nms::non_max_suppression`] of [`detect`] (for Canny: of the
+/// smoothed Sobel map, so the benchmark's threshold sweep plays the role of Canny's
+/// thresholds; for the wavelet detector: of [`wavelet_edges::wavelet_edges`] with default
+/// options), and for LoG the zero-crossing strength, already thin — divided by its
+/// `saturation_quantile` among the nonzero pixels (from the 1024-bin histogram of
+/// [`hysteresis::auto_thresholds_with`]) and clamped to 1. A map without any edge is all 0.
+pub fn soft_boundaries_with(
+    method: Method,
+    input: &Plane<u8>,
+    options: &SoftOptions,
+) -> crate::Result<Plane<f32>> {
+    let q = options.saturation_quantile;
+    if !(q > 0.0 && q <= 1.0) {
+        return Err(crate::Error::Parameter {
+            name: "saturation_quantile",
+            value: q.to_string(),
+            expected: "a fraction in (0, 1]",
+        });
+    }
+    let map = detect(method, input)?;
+    let mut thin = match method {
+        Method::Log => map.strength,
+        _ => nms::non_max_suppression(&map),
+    };
+    let scale = hysteresis::auto_thresholds_with(
+        &thin,
+        &hysteresis::AutoThresholdOptions {
+            high_quantile: q,
+            low_ratio: 1.0,
+        },
+    )
+    .high;
+    let inverse = if scale.is_finite() && scale > 0.0 {
+        1.0 / scale
+    } else {
+        0.0
+    };
+    for v in thin.data_mut() {
+        // max(0) also maps NaN to 0.
+        *v = (*v * inverse).clamp(0.0, 1.0).max(0.0);
+    }
+    Ok(thin)
+}

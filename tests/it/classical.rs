@@ -173,3 +173,208 @@ fn canny_equals_imageproc_up_to_the_documented_hysteresis_difference() {
     // The difference is real on these images (otherwise the test would not show it).
     assert!(extra_pixels > 0);
 }
+
+/// The shared data folder, when present (CI has it beside the repository).
+fn shared_data() -> Option<std::path::PathBuf> {
+    [
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"),
+        "/work/shared/data",
+    ]
+    .iter()
+    .map(std::path::PathBuf::from)
+    .find(|p| p.is_dir())
+}
+
+/// One real BSDS500 image as grey, or `None` (with a message) when the data is absent.
+fn bsds_image() -> Option<Plane<u8>> {
+    let Some(dir) = shared_data() else {
+        eprintln!("skipping: shared data folder not found (../shared/data or /work/shared/data)");
+        return None;
+    };
+    let path = dir.join("bsds500/images/test/2018.jpg");
+    match wavegate::imageio::read_grey(&path, &Default::default()) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("skipping: cannot read {}: {e}", path.display());
+            None
+        }
+    }
+}
+
+#[test]
+fn dispatcher_outputs_have_the_promised_ranges() {
+    use wavegate::edges::{Method, binary, detect, soft_boundaries};
+    let mut images = canny_images(9);
+    images.extend(bsds_image());
+    for img in &images {
+        for method in Method::ALL {
+            let map = detect(method, img).unwrap();
+            assert_eq!(map.strength.dims(), img.dims(), "{method:?}");
+            assert!(map.strength.data().iter().all(|&v| v >= 0.0));
+            let bin = binary(method, img).unwrap();
+            assert_eq!(bin.dims(), img.dims());
+            assert!(bin.data().iter().all(|&v| v == 0 || v == 255));
+            let soft = soft_boundaries(method, img).unwrap();
+            assert_eq!(soft.dims(), img.dims());
+            assert!(soft.data().iter().all(|&v| (0.0..=1.0).contains(&v)));
+        }
+    }
+}
+
+#[test]
+fn real_image_gives_plausible_edge_densities() {
+    use wavegate::edges::{Method, binary, soft_boundaries};
+    let Some(img) = bsds_image() else { return };
+    let n = img.data().len() as f32;
+    for method in Method::ALL {
+        let bin = binary(method, &img).unwrap();
+        let density = bin.data().iter().filter(|&&v| v == 255).count() as f32 / n;
+        // A natural scene: some edges, far from everything.
+        assert!((0.005..0.35).contains(&density), "{method:?}: {density}");
+        let soft = soft_boundaries(method, &img).unwrap();
+        let saturated = soft.data().iter().filter(|&&v| v == 1.0).count() as f32;
+        let nonzero = soft.data().iter().filter(|&&v| v > 0.0).count() as f32;
+        // About 1 % of the ridge pixels saturate (the 0.99 quantile maps to 1).
+        assert!(
+            saturated / nonzero < 0.03,
+            "{method:?}: {saturated}/{nonzero}"
+        );
+    }
+}
+
+/// Median of `repeat` timings of `f`, in ms.
+fn median_ms(repeat: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..repeat)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[repeat / 2]
+}
+
+/// Speed at 640×480, one thread. Run with
+/// `cargo test --release --test it classical::timing -- --ignored --nocapture`.
+#[test]
+#[ignore = "timing; run in release by hand"]
+fn timing_640x480() {
+    use std::hint::black_box;
+    use wavegate::edges::canny::{Canny, CannyOptions, CannyScratch};
+    use wavegate::edges::log::{LogDetector, LogOptions, LogScratch};
+    use wavegate::edges::sobel::{GradientScratch, sobel_gradients_into, sobel_into};
+    use wavegate::edges::{EdgeMap, IntGradients, nms, prewitt, roberts};
+    let mut rng = ChaCha8Rng::seed_from_u64(640);
+    let img = match bsds_image() {
+        // Tile the real image to 640×480 so that the edge content is natural.
+        Some(b) => Plane::from_fn(640, 480, |x, y| b.get(x % b.width(), y % b.height())),
+        None => Plane::from_fn(640, 480, |_, _| rng.random::<u8>()),
+    };
+    let repeat = 200;
+    let mut scratch = GradientScratch::default();
+    let mut grads = IntGradients::new(0, 0);
+    let mut map = EdgeMap::new(0, 0);
+    let mut thin = Plane::new(0, 0);
+    let mut bin = Plane::new(0, 0);
+    let options = GradientOptions::default();
+    let report = |name: &str, ms: f64| println!("{name:<28} {ms:8.3} ms");
+    report(
+        "sobel dx+dy (i16)",
+        median_ms(repeat, || {
+            sobel_gradients_into(black_box(&img), &mut scratch, &mut grads)
+        }),
+    );
+    report(
+        "sobel EdgeMap (f32 + L2)",
+        median_ms(repeat, || {
+            sobel_into(black_box(&img), &options, &mut scratch, &mut map)
+        }),
+    );
+    report(
+        "prewitt EdgeMap",
+        median_ms(repeat, || {
+            prewitt::prewitt_into(black_box(&img), &options, &mut scratch, &mut map)
+        }),
+    );
+    let ro = RobertsOptions::default();
+    report(
+        "roberts EdgeMap",
+        median_ms(repeat, || {
+            roberts::roberts_into(black_box(&img), &ro, &mut map)
+        }),
+    );
+    sobel_into(&img, &options, &mut scratch, &mut map);
+    report(
+        "nms",
+        median_ms(repeat, || {
+            nms::non_max_suppression_into(black_box(&map), &mut thin)
+        }),
+    );
+    let t = wavegate::edges::hysteresis::auto_thresholds(&thin);
+    report(
+        "auto thresholds",
+        median_ms(repeat, || {
+            black_box(wavegate::edges::hysteresis::auto_thresholds(black_box(
+                &thin,
+            )));
+        }),
+    );
+    report(
+        "hysteresis",
+        median_ms(repeat, || {
+            wavegate::edges::hysteresis::hysteresis_into(black_box(&thin), t, &mut bin)
+        }),
+    );
+    let canny = Canny::new(&CannyOptions::default()).unwrap();
+    let mut cs = CannyScratch::default();
+    report(
+        "canny (auto thresholds)",
+        median_ms(repeat, || {
+            canny.detect_into(black_box(&img), &mut cs, &mut bin);
+        }),
+    );
+    let fixed = CannyOptions {
+        thresholds: wavegate::edges::hysteresis::ThresholdChoice::Fixed(
+            wavegate::edges::hysteresis::Thresholds {
+                low: 50.0,
+                high: 150.0,
+            },
+        ),
+        ..CannyOptions::default()
+    };
+    let canny_fixed = Canny::new(&fixed).unwrap();
+    report(
+        "canny 50/150",
+        median_ms(repeat, || {
+            canny_fixed.detect_into(black_box(&img), &mut cs, &mut bin);
+        }),
+    );
+    report(
+        "canny edge map only",
+        median_ms(repeat, || {
+            canny.edge_map_into(black_box(&img), &mut cs, &mut map);
+        }),
+    );
+    let log = LogDetector::new(&LogOptions::default()).unwrap();
+    let mut ls = LogScratch::default();
+    report(
+        "log zero-cross binary",
+        median_ms(repeat, || {
+            log.detect_into(black_box(&img), &mut ls, &mut bin);
+        }),
+    );
+    let gray = to_gray_image(&img);
+    report(
+        "imageproc sobel_gradients",
+        median_ms(10, || {
+            black_box(sobel_gradients(black_box(&gray)));
+        }),
+    );
+    report(
+        "imageproc canny 50/150",
+        median_ms(10, || {
+            black_box(imageproc::edges::canny(black_box(&gray), 50.0, 150.0));
+        }),
+    );
+}
