@@ -1,1 +1,517 @@
-//! subspace (in progress).
+//! The subspace model: PCA (Eigenfaces) or PCA followed by LDA (Fisherfaces), fitted once
+//! with faer and stored as one composed projection matrix, so that projecting a face is one
+//! matrix-vector product followed by L2 normalisation.
+//!
+//! ```
+//! # fn main() -> wavegate::Result<()> {
+//! use wavegate::subspace::{Projection, SubspaceModel, SubspaceOptions};
+//! // four samples of two people in three dimensions
+//! let samples = vec![
+//!     vec![1.0, 0.1, 0.0], vec![1.1, 0.0, 0.1],
+//!     vec![0.0, 1.0, 0.1], vec![0.1, 1.1, 0.0],
+//! ];
+//! let labels = [0, 0, 1, 1];
+//! let model = SubspaceModel::fit(&samples, &labels, &SubspaceOptions::default())?;
+//! assert_eq!(model.projection(), Projection::PcaLda);
+//! let template = model.project(&samples[0])?;
+//! assert_eq!(template.len(), model.output_dim());
+//! let back = SubspaceModel::from_bytes(&model.to_bytes())?;
+//! assert_eq!(back, model);
+//! # Ok(()) }
+//! ```
+
+mod codec;
+pub mod lda;
+pub mod pca;
+
+use std::collections::HashMap;
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Which projection to fit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Projection {
+    /// Principal component analysis only (Eigenfaces).
+    Pca,
+    /// PCA to `N − c` dimensions, then linear discriminant analysis (Fisherfaces).
+    PcaLda,
+}
+
+/// How the projected axes are scaled before the final L2 normalisation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Whitening {
+    /// PCA: orthonormal principal directions (variance kept). LDA: discriminant directions
+    /// of unit Euclidean length in the PCA space (classic Fisherfaces).
+    None,
+    /// PCA: each component divided by its standard deviation (unit variance). LDA: each
+    /// direction scaled so that its within-class scatter `wᵀ S_w w` is 1.
+    Whiten,
+}
+
+/// Why an LDA fit was replaced by PCA.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fallback {
+    /// Only one class was given: there is nothing to discriminate.
+    SingleClass,
+    /// No class has two samples, so there is no within-class scatter (`N − c = 0`).
+    NoWithinClassSamples,
+}
+
+impl std::fmt::Display for Fallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fallback::SingleClass => write!(f, "lda needs at least 2 classes, fitted pca instead"),
+            Fallback::NoWithinClassSamples => write!(
+                f,
+                "lda needs a class with at least 2 samples, fitted pca instead"
+            ),
+        }
+    }
+}
+
+/// Settings of [`SubspaceModel::fit`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubspaceOptions {
+    /// PCA only, or PCA then LDA.
+    pub projection: Projection,
+    /// Number of PCA components kept. `None`: all non-degenerate ones for
+    /// [`Projection::Pca`], `N − c` for [`Projection::PcaLda`] (never more than `N − c`).
+    pub pca_components: Option<usize>,
+    /// Number of LDA directions kept; `None` = `c − 1` (never more than the PCA dimension).
+    pub lda_components: Option<usize>,
+    /// Axis scaling before L2 normalisation.
+    pub whitening: Whitening,
+    /// LDA ridge: `regularisation · trace(S_w)/k` is added to the diagonal of the
+    /// within-class scatter (0 = plain Fisher LDA). Must be finite and ≥ 0.
+    pub regularisation: f64,
+    /// How PCA is computed (the result is the same subspace).
+    pub pca_method: pca::PcaMethod,
+}
+
+impl Default for SubspaceOptions {
+    /// Fisherfaces with whitening, no ridge, automatic PCA method.
+    fn default() -> Self {
+        SubspaceOptions {
+            projection: Projection::PcaLda,
+            pca_components: None,
+            lda_components: None,
+            whitening: Whitening::Whiten,
+            regularisation: 0.0,
+            pca_method: pca::PcaMethod::Auto,
+        }
+    }
+}
+
+/// A fitted projection: `template = normalise(Pᵀ (x − mean))`.
+///
+/// Stores the mean (`input_dim` values) and ONE composed `input_dim × output_dim` matrix
+/// (PCA, LDA and whitening multiplied together), in `f32`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "codec::ModelRepr", into = "codec::ModelRepr")]
+pub struct SubspaceModel {
+    projection: Projection,
+    fallback: Option<Fallback>,
+    whitening: Whitening,
+    input_dim: usize,
+    output_dim: usize,
+    mean: Vec<f32>,
+    /// Row-major `input_dim × output_dim`.
+    matrix: Vec<f32>,
+}
+
+impl SubspaceModel {
+    /// Fits the model on `samples` (one feature vector each, all the same length) with
+    /// class `labels` (any numbers; equal numbers = same person).
+    ///
+    /// [`Projection::PcaLda`] with fewer than 2 classes, or with no class holding two
+    /// samples, fits PCA instead; [`SubspaceModel::fallback`] says so.
+    pub fn fit(samples: &[Vec<f32>], labels: &[usize], options: &SubspaceOptions) -> Result<Self> {
+        let n = samples.len();
+        if n < 2 {
+            return Err(Error::Invalid(format!(
+                "subspace fit needs at least 2 samples, got {n}"
+            )));
+        }
+        if labels.len() != n {
+            return Err(Error::Shape {
+                what: "subspace fit labels",
+                expected: format!("{n} (one per sample)"),
+                got: labels.len().to_string(),
+            });
+        }
+        let d = samples[0].len();
+        if d == 0 {
+            return Err(Error::Invalid("subspace fit: samples are empty".into()));
+        }
+        for (i, s) in samples.iter().enumerate() {
+            if s.len() != d {
+                return Err(Error::Shape {
+                    what: "subspace fit sample length",
+                    expected: d.to_string(),
+                    got: format!("{} (sample {i})", s.len()),
+                });
+            }
+            if let Some(j) = s.iter().position(|v| !v.is_finite()) {
+                return Err(Error::Invalid(format!(
+                    "subspace fit: sample {i} has a non-finite value at index {j}"
+                )));
+            }
+        }
+        if !(options.regularisation.is_finite() && options.regularisation >= 0.0) {
+            return Err(Error::Parameter {
+                name: "regularisation",
+                value: options.regularisation.to_string(),
+                expected: "a finite number >= 0",
+            });
+        }
+        for (name, v) in [
+            ("pca_components", options.pca_components),
+            ("lda_components", options.lda_components),
+        ] {
+            if v == Some(0) {
+                return Err(Error::Parameter {
+                    name,
+                    value: "0".into(),
+                    expected: "at least 1 (or None for the default)",
+                });
+            }
+        }
+
+        // dense class indices
+        let mut index: HashMap<usize, usize> = HashMap::new();
+        let dense: Vec<usize> = labels
+            .iter()
+            .map(|l| {
+                let next = index.len();
+                *index.entry(*l).or_insert(next)
+            })
+            .collect();
+        let classes = index.len();
+
+        let mut mean = vec![0.0f64; d];
+        for s in samples {
+            for (m, &v) in mean.iter_mut().zip(s) {
+                *m += v as f64;
+            }
+        }
+        for m in &mut mean {
+            *m /= n as f64;
+        }
+        let centred = Mat::from_fn(n, d, |i, j| samples[i][j] as f64 - mean[j]);
+
+        let (projection, fallback) = match options.projection {
+            Projection::Pca => (Projection::Pca, None),
+            Projection::PcaLda if classes < 2 => (Projection::Pca, Some(Fallback::SingleClass)),
+            Projection::PcaLda if n <= classes => {
+                (Projection::Pca, Some(Fallback::NoWithinClassSamples))
+            }
+            Projection::PcaLda => (Projection::PcaLda, None),
+        };
+
+        let composed: Mat<f64> = match projection {
+            Projection::Pca => {
+                let k = options.pca_components.unwrap_or(usize::MAX);
+                let p = pca::fit(&centred, k, options.pca_method)?;
+                let mut w = p.components;
+                if options.whitening == Whitening::Whiten {
+                    for (j, var) in p.variances.iter().enumerate() {
+                        let s = 1.0 / var.sqrt();
+                        for x in w.col_mut(j).iter_mut() {
+                            *x *= s;
+                        }
+                    }
+                }
+                w
+            }
+            Projection::PcaLda => {
+                let limit = n - classes;
+                let k = options.pca_components.unwrap_or(limit).min(limit);
+                let p = pca::fit(&centred, k, options.pca_method)?;
+                let reduced = &centred * &p.components;
+                let s = lda::scatter(&reduced, &dense, classes);
+                let r = options.lda_components.unwrap_or(classes - 1);
+                let l = lda::fit(&s, r, options.regularisation)?;
+                let mut w = l.directions;
+                if options.whitening == Whitening::None {
+                    for j in 0..w.ncols() {
+                        let norm = w.col(j).norm_l2();
+                        if norm > 0.0 {
+                            for x in w.col_mut(j).iter_mut() {
+                                *x /= norm;
+                            }
+                        }
+                    }
+                }
+                &p.components * &w
+            }
+        };
+
+        let output_dim = composed.ncols();
+        let mut matrix = Vec::with_capacity(d * output_dim);
+        for i in 0..d {
+            for j in 0..output_dim {
+                matrix.push(composed[(i, j)] as f32);
+            }
+        }
+        if matrix.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical(
+                "subspace fit produced non-finite projection values".into(),
+            ));
+        }
+        Ok(SubspaceModel {
+            projection,
+            fallback,
+            whitening: options.whitening,
+            input_dim: d,
+            output_dim,
+            mean: mean.iter().map(|&m| m as f32).collect(),
+            matrix,
+        })
+    }
+
+    /// Projects one feature vector to an L2-normalised template of length
+    /// [`output_dim`](Self::output_dim).
+    pub fn project(&self, x: &[f32]) -> Result<Vec<f32>> {
+        let mut out = Vec::with_capacity(self.output_dim);
+        self.project_into(x, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`project`](Self::project) into a caller-kept buffer (resized to `output_dim`).
+    ///
+    /// Fails on a vector of the wrong length, with non-finite values, or one that equals
+    /// the model mean in the subspace (its direction is undefined).
+    pub fn project_into(&self, x: &[f32], out: &mut Vec<f32>) -> Result<()> {
+        if x.len() != self.input_dim {
+            return Err(Error::Shape {
+                what: "subspace projection input",
+                expected: self.input_dim.to_string(),
+                got: x.len().to_string(),
+            });
+        }
+        out.clear();
+        out.resize(self.output_dim, 0.0);
+        let o = self.output_dim;
+        for ((&xi, &mi), row) in x.iter().zip(&self.mean).zip(self.matrix.chunks_exact(o)) {
+            let c = xi - mi;
+            for (acc, &w) in out.iter_mut().zip(row) {
+                *acc += c * w;
+            }
+        }
+        let norm = out.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if !norm.is_finite() {
+            return Err(Error::Invalid(
+                "subspace projection input has non-finite values".into(),
+            ));
+        }
+        if norm == 0.0 {
+            return Err(Error::Invalid(
+                "subspace projection is zero (input equals the model mean): no direction".into(),
+            ));
+        }
+        for v in out.iter_mut() {
+            *v /= norm;
+        }
+        Ok(())
+    }
+
+    /// Length of the feature vectors the model takes.
+    pub fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
+    /// Length of the templates it gives.
+    pub fn output_dim(&self) -> usize {
+        self.output_dim
+    }
+
+    /// The projection actually fitted (PCA when LDA fell back).
+    pub fn projection(&self) -> Projection {
+        self.projection
+    }
+
+    /// Why LDA was replaced by PCA, if it was.
+    pub fn fallback(&self) -> Option<Fallback> {
+        self.fallback
+    }
+
+    /// The axis scaling that was folded into the matrix.
+    pub fn whitening(&self) -> Whitening {
+        self.whitening
+    }
+
+    /// The training mean subtracted before projecting.
+    pub fn mean(&self) -> &[f32] {
+        &self.mean
+    }
+
+    /// The composed projection matrix, row-major `input_dim × output_dim`.
+    pub fn matrix(&self) -> &[f32] {
+        &self.matrix
+    }
+
+    /// Versioned binary form (magic, version, dimensions, data, SHA-256 trailer).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        codec::encode(self)
+    }
+
+    /// Reads [`to_bytes`](Self::to_bytes) output; damaged or truncated bytes give
+    /// [`Error::Corrupt`], never a panic.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        codec::decode(bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn people(classes: usize, per: usize, d: usize, seed: u64) -> (Vec<Vec<f32>>, Vec<usize>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let centres: Vec<Vec<f32>> = (0..classes)
+            .map(|_| (0..d).map(|_| rng.random_range(-1.0..1.0)).collect())
+            .collect();
+        let mut x = Vec::new();
+        let mut y = Vec::new();
+        for (c, centre) in centres.iter().enumerate() {
+            for _ in 0..per {
+                x.push(
+                    centre
+                        .iter()
+                        .map(|v| v + rng.random_range(-0.6..0.6))
+                        .collect(),
+                );
+                y.push(c * 10 + 3);
+            }
+        }
+        (x, y)
+    }
+
+    fn slow_project(m: &SubspaceModel, x: &[f32]) -> Vec<f64> {
+        let mut out = vec![0.0f64; m.output_dim()];
+        for (j, o) in out.iter_mut().enumerate() {
+            for (i, (xi, mi)) in x.iter().zip(m.mean()).enumerate() {
+                *o += (xi - mi) as f64 * m.matrix()[i * m.output_dim() + j] as f64;
+            }
+        }
+        let n = out.iter().map(|v| v * v).sum::<f64>().sqrt();
+        out.iter().map(|v| v / n).collect()
+    }
+
+    #[test]
+    fn project_matches_slow_version_and_is_unit_length() {
+        let (x, y) = people(6, 5, 40, 1);
+        for projection in [Projection::Pca, Projection::PcaLda] {
+            let opts = SubspaceOptions {
+                projection,
+                ..Default::default()
+            };
+            let m = SubspaceModel::fit(&x, &y, &opts).unwrap();
+            assert_eq!(m.projection(), projection);
+            let t = m.project(&x[3]).unwrap();
+            let slow = slow_project(&m, &x[3]);
+            for (a, b) in t.iter().zip(&slow) {
+                assert!((*a as f64 - b).abs() < 1e-5);
+            }
+            let norm: f32 = t.iter().map(|v| v * v).sum::<f32>().sqrt();
+            assert!((norm - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn lda_dimensions_are_classes_minus_one() {
+        let (x, y) = people(6, 5, 40, 2);
+        let m = SubspaceModel::fit(&x, &y, &SubspaceOptions::default()).unwrap();
+        assert_eq!(m.output_dim(), 5);
+        assert_eq!(m.input_dim(), 40);
+        assert_eq!(m.fallback(), None);
+    }
+
+    #[test]
+    fn lda_separates_classes_better_than_chance() {
+        let (x, y) = people(8, 6, 60, 3);
+        let (probe_x, probe_y) = people(8, 3, 60, 3); // same centres (same seed), new noise
+        let m = SubspaceModel::fit(&x, &y, &SubspaceOptions::default()).unwrap();
+        let gallery: Vec<Vec<f32>> = x.iter().map(|v| m.project(v).unwrap()).collect();
+        let mut correct = 0;
+        for (p, label) in probe_x.iter().zip(&probe_y) {
+            let t = m.project(p).unwrap();
+            let best = gallery
+                .iter()
+                .enumerate()
+                .max_by(|a, b| {
+                    let sa: f32 = a.1.iter().zip(&t).map(|(u, v)| u * v).sum();
+                    let sb: f32 = b.1.iter().zip(&t).map(|(u, v)| u * v).sum();
+                    sa.total_cmp(&sb)
+                })
+                .unwrap()
+                .0;
+            correct += usize::from(y[best] == *label);
+        }
+        assert!(correct >= 20, "{correct}/24 correct");
+    }
+
+    #[test]
+    fn single_class_falls_back_to_pca_and_says_so() {
+        let (x, _) = people(1, 6, 10, 4);
+        let y = vec![7; 6];
+        let m = SubspaceModel::fit(&x, &y, &SubspaceOptions::default()).unwrap();
+        assert_eq!(m.projection(), Projection::Pca);
+        assert_eq!(m.fallback(), Some(Fallback::SingleClass));
+        let (x, _) = people(4, 1, 10, 4);
+        let m = SubspaceModel::fit(&x, &[1, 2, 3, 4], &SubspaceOptions::default()).unwrap();
+        assert_eq!(m.fallback(), Some(Fallback::NoWithinClassSamples));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let (x, y) = people(3, 3, 10, 5);
+        let o = SubspaceOptions::default();
+        assert!(SubspaceModel::fit(&x[..1], &y[..1], &o).is_err());
+        assert!(SubspaceModel::fit(&x, &y[..4], &o).is_err());
+        let mut bad = x.clone();
+        bad[2].pop();
+        assert!(SubspaceModel::fit(&bad, &y, &o).is_err());
+        let mut bad = x.clone();
+        bad[1][3] = f32::NAN;
+        assert!(SubspaceModel::fit(&bad, &y, &o).is_err());
+        let m = SubspaceModel::fit(&x, &y, &o).unwrap();
+        assert!(m.project(&[0.0; 3]).is_err());
+        assert!(m.project(&[f32::INFINITY; 10]).is_err());
+        let mean = m.mean().to_vec();
+        assert!(m.project(&mean).is_err());
+    }
+
+    #[test]
+    fn bytes_round_trip_and_damage_is_detected() {
+        let (x, y) = people(4, 4, 12, 6);
+        let m = SubspaceModel::fit(&x, &y, &SubspaceOptions::default()).unwrap();
+        let b = m.to_bytes();
+        assert_eq!(SubspaceModel::from_bytes(&b).unwrap(), m);
+        for cut in [0, 1, 7, 20, b.len() / 2, b.len() - 1] {
+            assert!(matches!(
+                SubspaceModel::from_bytes(&b[..cut]),
+                Err(Error::Corrupt { .. })
+            ));
+        }
+        for pos in (0..b.len()).step_by(7) {
+            let mut d = b.clone();
+            d[pos] ^= 0x40;
+            assert!(
+                matches!(SubspaceModel::from_bytes(&d), Err(Error::Corrupt { .. })),
+                "flip at {pos} not detected"
+            );
+        }
+        let json = serde_json::to_string(&m).unwrap();
+        let back: SubspaceModel = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, m);
+    }
+}
