@@ -1,1 +1,47 @@
-//! matcher (in progress).
+//! Matching templates: staff ids, the kiddo index for 1:N identification and 1:1
+//! verification, and the open-set decision (identified or unknown).
+//!
+//! Scores are similarities, higher = more alike: the cosine of the two L2-normalised
+//! templates, in `[-1, 1]` (1 = same direction). On unit vectors the squared Euclidean
+//! distance the tree uses is `2 − 2·cosine`, so nearest = most similar.
+
+mod index;
+mod staff_id;
+
+use serde::{Deserialize, Serialize};
+
+pub use index::{MatcherIndex, TREE_DIMS};
+pub use staff_id::{MAX_STAFF_ID_LEN, StaffId};
+
+/// One enrolled template: whose it is and the vector (normalised by the index).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Template {
+    /// Who the template belongs to (several templates per staff are allowed).
+    pub staff_id: StaffId,
+    /// The template vector, typically a [`SubspaceModel`](crate::subspace::SubspaceModel)
+    /// projection.
+    pub vector: Vec<f32>,
+}
+
+/// A candidate identity with its similarity to the probe.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Match {
+    /// The enrolled staff member.
+    pub staff_id: StaffId,
+    /// Cosine similarity of the probe to that member's closest template, in `[-1, 1]`;
+    /// higher = more alike.
+    pub score: f32,
+}
+
+/// The open-set answer of [`MatcherIndex::identify_open`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "result", rename_all = "lowercase")]
+pub enum Identification {
+    /// The best match reaches the threshold.
+    Identified(Match),
+    /// Nobody reaches the threshold; `best` is the closest one, if anyone is enrolled.
+    Unknown {
+        /// The closest enrolled staff member, under the threshold.
+        best: Option<Match>,
+    },
+}
