@@ -1,1 +1,222 @@
-//! face (in progress).
+//! Faces: detection in a frame, eye alignment to a canonical crop, Tan-Triggs illumination
+//! normalisation, characteristic lines, and the feature vector the subspace model is fitted on.
+//!
+//! ```no_run
+//! # fn main() -> wavegate::Result<()> {
+//! use wavegate::face::{features, Acquisition, FacePipeline, PipelineOptions};
+//! let frame = wavegate::imageio::read_grey("subject01.normal.png", &Default::default())?;
+//! let mut pipeline = FacePipeline::new(PipelineOptions::default())?;
+//! if let Some(face) = pipeline.normalise(&frame, Acquisition::Frame)? {
+//!     let v = features(&face);
+//!     println!("{} faces, used {:?}, {} features", face.faces_found, face.face, v.len());
+//! }
+//! # Ok(()) }
+//! ```
+
+pub mod align;
+pub mod detect;
+pub mod eyes;
+pub mod feature;
+pub mod hausdorff;
+pub mod illumination;
+pub mod lines;
+
+pub use align::{CropGeometry, EyePair, Point};
+pub use detect::{DetectOptions, FaceDetector};
+pub use feature::{FeatureOptions, features, features_with};
+pub use hausdorff::{LineHausdorffOptions, line_similarity, line_similarity_with};
+pub use illumination::TanTriggsOptions;
+pub use lines::{LineEdgeMap, LineOptions, Segment, line_edge_map, line_edge_map_with};
+
+use crate::error::{Error, Result};
+use crate::plane::Plane;
+
+/// A face's box in frame pixels, clamped to the frame, with the detector's score.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FaceBox {
+    /// Left column.
+    pub x: u32,
+    /// Top row.
+    pub y: u32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Detector confidence (higher = more face-like; SeetaFace cascade score). For
+    /// [`Acquisition::Cropped`] input, where nothing is detected, it is 0.
+    pub score: f32,
+}
+
+/// How the input was taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Acquisition {
+    /// A whole camera frame: the face is detected first.
+    Frame,
+    /// A pre-cropped face (AT&T-like): no detection; the whole image is the face region.
+    Cropped,
+}
+
+/// A face ready for description: where it was, the aligned and illumination-normalised
+/// crop, and how many faces the frame held.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NormalisedFace {
+    /// The face region used (the largest face when there were several).
+    pub face: FaceBox,
+    /// The canonical crop after alignment and Tan-Triggs (values in (-τ, τ), τ = 10).
+    pub crop: Plane<f32>,
+    /// Faces found in the frame (1 for cropped input).
+    pub faces_found: usize,
+}
+
+/// Settings of the whole normalisation chain.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PipelineOptions {
+    /// Which face sizes the detector searches.
+    pub detect: DetectOptions,
+    /// Eye search settings.
+    pub eyes: eyes::EyeOptions,
+    /// The canonical crop.
+    pub crop: CropGeometry,
+    /// Illumination normalisation.
+    pub illumination: TanTriggsOptions,
+    /// Smallest usable face side in frame pixels: smaller detections give `Ok(None)`.
+    pub min_usable_face: u32,
+}
+
+impl Default for PipelineOptions {
+    fn default() -> Self {
+        PipelineOptions {
+            detect: DetectOptions::default(),
+            eyes: eyes::EyeOptions::default(),
+            crop: CropGeometry::default(),
+            illumination: TanTriggsOptions::default(),
+            min_usable_face: 24,
+        }
+    }
+}
+
+/// Detection, alignment and normalisation, set up once. Holds the detector (whose
+/// `detect` needs `&mut self`), so keep one pipeline per thread.
+#[derive(Debug)]
+pub struct FacePipeline {
+    detector: FaceDetector,
+    options: PipelineOptions,
+    scratch: illumination::TanTriggsScratch,
+    aligned: Plane<f32>,
+}
+
+/// The result of locating the face and eyes, before normalisation (for overlays).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaceLocation {
+    /// The face region used.
+    pub face: FaceBox,
+    /// Where the eyes were placed in the frame.
+    pub eyes: EyePair,
+    /// How the eyes were found.
+    pub eye_source: eyes::EyeSource,
+    /// Faces found in the frame.
+    pub faces_found: usize,
+}
+
+impl FacePipeline {
+    /// Loads the detector model and checks the options.
+    pub fn new(options: PipelineOptions) -> Result<Self> {
+        options.crop.validate()?;
+        let detector = FaceDetector::new(options.detect)?;
+        Ok(FacePipeline {
+            detector,
+            options,
+            scratch: illumination::TanTriggsScratch::default(),
+            aligned: Plane::new(options.crop.width, options.crop.height),
+        })
+    }
+
+    /// The options in force.
+    pub fn options(&self) -> &PipelineOptions {
+        &self.options
+    }
+
+    /// All faces in a frame, largest first.
+    pub fn detect(&mut self, image: &Plane<u8>) -> Result<Vec<FaceBox>> {
+        self.detector.detect(image)
+    }
+
+    /// Finds the face region and the eyes; `Ok(None)` when there is no usable face.
+    pub fn locate(
+        &mut self,
+        image: &Plane<u8>,
+        acquisition: Acquisition,
+    ) -> Result<Option<FaceLocation>> {
+        let (w, h) = image.dims();
+        let min = self.options.min_usable_face as usize;
+        if w < min || h < min {
+            return Ok(None);
+        }
+        let (face, faces_found, region) = match acquisition {
+            Acquisition::Cropped => {
+                let face = FaceBox {
+                    x: 0,
+                    y: 0,
+                    width: w as u32,
+                    height: h as u32,
+                    score: 0.0,
+                };
+                (face, 1, eyes::Region::Cropped)
+            }
+            Acquisition::Frame => {
+                let boxes = self.detector.detect(image)?;
+                let Some(&first) = boxes.first() else {
+                    return Ok(None);
+                };
+                if first.width.min(first.height) < self.options.min_usable_face {
+                    return Ok(None);
+                }
+                (first, boxes.len(), eyes::Region::Detected)
+            }
+        };
+        let found = eyes::find_eyes(image, &face, region, &self.options.eyes)?;
+        Ok(Some(FaceLocation {
+            face,
+            eyes: found.eyes,
+            eye_source: found.source,
+            faces_found,
+        }))
+    }
+
+    /// Detects (for [`Acquisition::Frame`]), aligns and normalises the face.
+    ///
+    /// `Ok(None)` means no usable face. With several faces the largest is used and
+    /// [`NormalisedFace::faces_found`] says how many there were.
+    pub fn normalise(
+        &mut self,
+        image: &Plane<u8>,
+        acquisition: Acquisition,
+    ) -> Result<Option<NormalisedFace>> {
+        let Some(loc) = self.locate(image, acquisition)? else {
+            return Ok(None);
+        };
+        let crop = self.normalise_at(image, &loc.eyes)?;
+        Ok(Some(NormalisedFace {
+            face: loc.face,
+            crop,
+            faces_found: loc.faces_found,
+        }))
+    }
+
+    /// Aligns the given eye positions to the canonical crop and normalises illumination.
+    pub fn normalise_at(&mut self, image: &Plane<u8>, eyes: &EyePair) -> Result<Plane<f32>> {
+        if image.width() == 0 || image.height() == 0 {
+            return Err(Error::Invalid("cannot normalise an empty image".into()));
+        }
+        align::align_crop_into(image, eyes, &self.options.crop, &mut self.aligned)?;
+        let mut out = Plane::new(self.options.crop.width, self.options.crop.height);
+        illumination::tan_triggs_into(
+            &self.aligned,
+            &self.options.illumination,
+            &mut self.scratch,
+            &mut out,
+        )?;
+        Ok(out)
+    }
+}

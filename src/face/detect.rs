@@ -1,0 +1,191 @@
+//! Face detection in a whole frame with the bundled SeetaFace funnel cascade (`rustface`).
+//!
+//! The cascade scans 40 px windows over an image pyramid that starts at the frame's own
+//! scale, so faces under 40 px are never found and every size above is searched. We bound
+//! the search to the face sizes a checkpoint camera sees instead: the frame is first
+//! rescaled so that [`DetectOptions::min_face`] becomes the 40 px window (smaller frames are
+//! upscaled, larger ones downscaled, which also makes the scan cheaper), and the pyramid
+//! stops at [`DetectOptions::max_face`]. Boxes are mapped back to frame pixels and clamped.
+
+use image::imageops::FilterType;
+
+use crate::error::{Error, Result};
+use crate::face::FaceBox;
+use crate::plane::Plane;
+
+/// The SeetaFace frontal model, BSD-2 (see `src/face/model/README.md`).
+static MODEL_BYTES: &[u8] = include_bytes!("model/seeta_fd_frontal_v1.0.bin");
+
+/// The cascade's fixed window side in pixels.
+const WINDOW: u32 = 40;
+
+/// Which faces the detector searches for.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DetectOptions {
+    /// Smallest face side searched, in frame pixels (≥ 20).
+    pub min_face: u32,
+    /// Largest face side searched, in frame pixels (capped by the frame's shorter side).
+    pub max_face: u32,
+    /// Ratio between adjacent pyramid scales, in (0.1, 0.99); larger is finer and slower.
+    pub pyramid_scale: f32,
+    /// Sliding-window step in pixels of the scanned scale (≥ 1).
+    pub step: u32,
+    /// Cascade score below which a window is not a face (> 0; SeetaFace suggests 2.0-4.5).
+    pub score_threshold: f64,
+    /// Largest frame accepted, in pixels (width × height); larger frames are an error.
+    pub max_frame_pixels: u64,
+}
+
+impl Default for DetectOptions {
+    /// A checkpoint camera at 320×243: faces from 64 px (the person a step or two away) to
+    /// 240 px (filling the frame); pyramid ratio 0.8, step 4, threshold 2.0.
+    fn default() -> Self {
+        DetectOptions {
+            min_face: 64,
+            max_face: 240,
+            pyramid_scale: 0.8,
+            step: 4,
+            score_threshold: 2.0,
+            max_frame_pixels: 16 << 20,
+        }
+    }
+}
+
+impl DetectOptions {
+    fn validate(&self) -> Result<()> {
+        if self.min_face < 20 {
+            return Err(Error::Parameter {
+                name: "min_face",
+                value: self.min_face.to_string(),
+                expected: "at least 20 pixels",
+            });
+        }
+        if self.max_face < self.min_face {
+            return Err(Error::Parameter {
+                name: "max_face",
+                value: self.max_face.to_string(),
+                expected: "at least min_face",
+            });
+        }
+        if !(self.pyramid_scale > 0.1 && self.pyramid_scale < 0.99) {
+            return Err(Error::Parameter {
+                name: "pyramid_scale",
+                value: self.pyramid_scale.to_string(),
+                expected: "a ratio in (0.1, 0.99)",
+            });
+        }
+        if self.step == 0 || self.step > WINDOW {
+            return Err(Error::Parameter {
+                name: "step",
+                value: self.step.to_string(),
+                expected: "1 to 40 pixels",
+            });
+        }
+        if !(self.score_threshold > 0.0 && self.score_threshold.is_finite()) {
+            return Err(Error::Parameter {
+                name: "score_threshold",
+                value: self.score_threshold.to_string(),
+                expected: "a positive finite score",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A loaded face detector; build once, then call [`FaceDetector::detect`] per frame.
+///
+/// Not `Send` (the cascade is a non-`Send` trait object): build one per thread.
+pub struct FaceDetector {
+    inner: Box<dyn rustface::Detector>,
+    options: DetectOptions,
+}
+
+impl std::fmt::Debug for FaceDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FaceDetector")
+            .field("options", &self.options)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FaceDetector {
+    /// Loads the bundled model and applies `options`.
+    pub fn new(options: DetectOptions) -> Result<Self> {
+        options.validate()?;
+        let model = rustface::read_model(MODEL_BYTES).map_err(|e| Error::Corrupt {
+            path: "src/face/model/seeta_fd_frontal_v1.0.bin".into(),
+            reason: format!("cannot load the bundled detector model: {e}"),
+        })?;
+        let mut inner = rustface::create_detector_with_model(model);
+        inner.set_min_face_size(WINDOW);
+        inner.set_pyramid_scale_factor(options.pyramid_scale);
+        inner.set_slide_window_step(options.step, options.step);
+        inner.set_score_thresh(options.score_threshold);
+        Ok(FaceDetector { inner, options })
+    }
+
+    /// The options this detector was built with.
+    pub fn options(&self) -> &DetectOptions {
+        &self.options
+    }
+
+    /// All faces found in `frame`, largest first, boxes clamped to the frame.
+    pub fn detect(&mut self, frame: &Plane<u8>) -> Result<Vec<FaceBox>> {
+        let (w, h) = frame.dims();
+        if w == 0 || h == 0 {
+            return Ok(Vec::new());
+        }
+        if (w as u64) * (h as u64) > self.options.max_frame_pixels {
+            return Err(Error::Invalid(format!(
+                "frame is {w}x{h} = {} pixels, over the detector's limit of {} pixels",
+                w as u64 * h as u64,
+                self.options.max_frame_pixels
+            )));
+        }
+        let short = w.min(h) as f32;
+        // Scale so that a face of min_face pixels fills the 40 px window.
+        let scale = WINDOW as f32 / self.options.min_face as f32;
+        let sw = ((w as f32 * scale).round() as u32).max(1);
+        let sh = ((h as f32 * scale).round() as u32).max(1);
+        if sw.min(sh) < WINDOW || short < self.options.min_face as f32 {
+            // No face of the searched sizes fits in this frame.
+            return Ok(Vec::new());
+        }
+        let grey = crate::imageio::to_gray_image(frame);
+        let scaled = if sw as usize == w && sh as usize == h {
+            grey
+        } else {
+            image::imageops::resize(&grey, sw, sh, FilterType::Triangle)
+        };
+        let max_face = (self.options.max_face as f32 * scale).round() as u32;
+        self.inner.set_max_face_size(max_face.max(WINDOW));
+        let data = rustface::ImageData::new(scaled.as_raw(), sw, sh);
+        let found = self.inner.detect(&data);
+        let mut boxes: Vec<FaceBox> = found
+            .iter()
+            .filter_map(|f| {
+                let b = f.bbox();
+                let x0 = (b.x() as f32 / scale).max(0.0);
+                let y0 = (b.y() as f32 / scale).max(0.0);
+                let x1 = ((b.x() as f32 + b.width() as f32) / scale).min(w as f32);
+                let y1 = ((b.y() as f32 + b.height() as f32) / scale).min(h as f32);
+                if x1 - x0 < 1.0 || y1 - y0 < 1.0 {
+                    return None;
+                }
+                Some(FaceBox {
+                    x: x0.round() as u32,
+                    y: y0.round() as u32,
+                    width: (x1 - x0).round() as u32,
+                    height: (y1 - y0).round() as u32,
+                    score: f.score() as f32,
+                })
+            })
+            .collect();
+        boxes.sort_by(|a, b| {
+            (b.width as u64 * b.height as u64)
+                .cmp(&(a.width as u64 * a.height as u64))
+                .then(b.score.total_cmp(&a.score))
+        });
+        Ok(boxes)
+    }
+}
