@@ -1,1 +1,9 @@
-//! BSDS500 boundary benchmark (in progress).
+//! The BSDS500 boundary benchmark, reimplemented after the official MATLAB/C++ code.
+//!
+//! - [`thin`]: `bwmorph(..., 'thin', Inf)`;
+//! - [`assign`]: exact minimum-cost bipartite assignment with an outlier cost;
+//! - [`correspond`]: `correspondPixels`, matching two boundary maps within a distance;
+//! - [`image`]: one image's counts over the threshold sweep (`evaluation_bdry_image`);
+//! - [`dataset`]: the dataset layout, accumulation and ODS / OIS / AP (`collect_eval_bdry`).
+
+pub mod thin;
