@@ -6,4 +6,5 @@
 //! - [`image`]: one image's counts over the threshold sweep (`evaluation_bdry_image`);
 //! - [`dataset`]: the dataset layout, accumulation and ODS / OIS / AP (`collect_eval_bdry`).
 
+pub mod assign;
 pub mod thin;
