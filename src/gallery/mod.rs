@@ -1,1 +1,6 @@
-//! gallery (in progress).
+//! The gallery: enrolled staff on disk, with crash-safe versioned storage, a keyed integrity
+//! tag, calibrated thresholds and an append-only audit log of checkpoint decisions.
+
+pub mod clock;
+pub mod integrity;
+pub mod store;
