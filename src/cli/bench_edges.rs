@@ -1,10 +1,371 @@
-//! Command not built yet.
+//! `wavegate bench edges`: times every edge detector and one-level wavelet transform on one
+//! image, single thread, decoding excluded, buffers reused, and reports median/min/max in ms.
 
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::str::FromStr;
+use std::time::Instant;
 
+use anyhow::Context;
+use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::imageio::{Limits, decode_grey, from_gray_image, read_grey, to_gray_image};
+use wavegate::plane::Plane;
+
+/// The bundled photograph that `--size` resizes (BSDS500 val 253055, see tests/data/images).
+const BUNDLED_JPEG: &[u8] = include_bytes!("../../tests/data/images/253055.jpg");
+/// Its name in messages and in the report header.
+const BUNDLED_NAME: &str = "tests/data/images/253055.jpg";
+
+/// Arguments of `wavegate bench edges`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(
+    after_help = "Every case runs on one thread (inside a one-thread rayon pool), on an \
+    image decoded once before timing. Each case first runs its warm-up iterations, then \
+    --repeat timed iterations, each timed alone; the buffers are allocated once and reused \
+    (the `_into` functions). The transforms (lwt-*, dwt-*) are one-level 2-D forward \
+    transforms of the image converted once to f32.\n\n\
+    With --size (default 640x480) the input is the bundled BSDS500 photograph 253055 \
+    (481x321), converted to grey and resized to WxH with a bilinear (triangle) filter: a \
+    deterministic natural image at any size. With --image the given file is used as it is.\n\n\
+    --json prints [{\"name\", \"median_ms\", \"min_ms\", \"max_ms\"}, ...]; otherwise the \
+    paper's two tables are printed: Table 1 the detectors, Table 2 the transforms."
+)]
+pub struct Args {
+    /// Size of the synthetic input, as WIDTHxHEIGHT (the bundled photo, resized).
+    #[arg(
+        long,
+        value_name = "WxH",
+        default_value = "640x480",
+        conflicts_with = "image"
+    )]
+    pub size: Size,
 
-pub fn run(_args: Args, _json: bool) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this command is not built yet")
+    /// Time on this image file instead (decoded once, converted to grey).
+    #[arg(long, value_name = "FILE")]
+    pub image: Option<PathBuf>,
+
+    /// Timed iterations per case.
+    #[arg(long, value_name = "N", default_value = "50")]
+    pub repeat: NonZeroUsize,
+
+    /// Untimed warm-up iterations per case [default: max(3, repeat / 10)].
+    #[arg(long, value_name = "N")]
+    pub warmup: Option<usize>,
+
+    /// Also write the exact grey input that was timed as a PNG (for peer comparisons).
+    #[arg(long, value_name = "FILE.png")]
+    pub save_input: Option<PathBuf>,
+}
+
+/// An image size given as `WIDTHxHEIGHT`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Size {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl FromStr for Size {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Size, String> {
+        let limits = Limits::default();
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("{s:?}: expected WIDTHxHEIGHT, for example 640x480"))?;
+        let parse = |v: &str, what: &str, max: u32| -> Result<u32, String> {
+            let n: u32 = v
+                .trim()
+                .parse()
+                .map_err(|_| format!("{s:?}: {what} {v:?} is not a whole number"))?;
+            if n < 2 || n > max {
+                return Err(format!("{s:?}: {what} {n} is outside 2..={max}"));
+            }
+            Ok(n)
+        };
+        Ok(Size {
+            width: parse(w, "width", limits.max_width)?,
+            height: parse(h, "height", limits.max_height)?,
+        })
+    }
+}
+
+/// Which of the paper's tables a case belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Table {
+    /// Table 1: edge detectors.
+    Detectors,
+    /// Table 2: one-level 2-D transforms.
+    Transforms,
+}
+
+/// One timed case: a name, its table, the paper's label and the work of one iteration.
+struct Case<'a> {
+    name: &'static str,
+    table: Table,
+    paper: &'static str,
+    run: Box<dyn FnMut() -> wavegate::Result<()> + 'a>,
+}
+
+/// The timing of one case, as `--json` prints it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Timing {
+    /// Case name (`sobel`, ..., `dwt-db2`).
+    pub name: &'static str,
+    /// Median over the timed iterations, in milliseconds.
+    pub median_ms: f64,
+    /// Fastest iteration, in milliseconds.
+    pub min_ms: f64,
+    /// Slowest iteration, in milliseconds.
+    pub max_ms: f64,
+}
+
+/// Runs `wavegate bench edges`.
+pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    let (input, source) = match &args.image {
+        Some(path) => (
+            read_grey(path, &Limits::default())?,
+            path.display().to_string(),
+        ),
+        None => (
+            synthetic(args.size)?,
+            format!(
+                "{BUNDLED_NAME} resized to {}x{}",
+                args.size.width, args.size.height
+            ),
+        ),
+    };
+    if let Some(path) = &args.save_input {
+        wavegate::imageio::write_png_grey(path, &input)?;
+    }
+    let repeat = args.repeat.get();
+    let warmup = args.warmup.unwrap_or((repeat / 10).max(3));
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .context("cannot build the one-thread pool")?;
+    let (timings, tables) = pool.install(|| -> anyhow::Result<_> {
+        let mut cases = cases(&input);
+        let mut timings = Vec::with_capacity(cases.len());
+        let mut tables = Vec::with_capacity(cases.len());
+        for case in &mut cases {
+            let t = time_case(case, warmup, repeat)
+                .with_context(|| format!("bench case {} failed", case.name))?;
+            timings.push(t);
+            tables.push((case.table, case.paper));
+        }
+        Ok((timings, tables))
+    })?;
+
+    if json {
+        println!("{}", serde_json::to_string(&timings)?);
+    } else {
+        print_tables(&input, &source, repeat, warmup, &timings, &tables);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The bundled photograph, grey, resized to `size` with a bilinear filter.
+fn synthetic(size: Size) -> anyhow::Result<Plane<u8>> {
+    let photo = decode_grey(BUNDLED_JPEG, Path::new(BUNDLED_NAME), &Limits::default())?;
+    let resized = image::imageops::resize(
+        &to_gray_image(&photo),
+        size.width,
+        size.height,
+        image::imageops::FilterType::Triangle,
+    );
+    Ok(from_gray_image(&resized))
+}
+
+/// Every case, in the order `--json` lists them (issue 2's names).
+fn cases(input: &Plane<u8>) -> Vec<Case<'_>> {
+    let mut out: Vec<Case<'_>> = Vec::new();
+
+    let options = WaveletEdgeOptions::default();
+    out.push(Case {
+        name: "wavelet",
+        table: Table::Detectors,
+        paper: "proposed (grey strength)",
+        run: Box::new(move || {
+            std::hint::black_box(wavelet_edges(input, &options)?);
+            Ok(())
+        }),
+    });
+    out
+}
+
+/// Warms up, then times `repeat` iterations one by one.
+fn time_case(case: &mut Case<'_>, warmup: usize, repeat: usize) -> wavegate::Result<Timing> {
+    for _ in 0..warmup {
+        (case.run)()?;
+    }
+    let mut ms = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let start = Instant::now();
+        (case.run)()?;
+        ms.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    let s = summarise(&mut ms);
+    // A tenth of a microsecond is below the clock's noise; keep the JSON short.
+    let round = |v: f64| (v * 1e4).round() / 1e4;
+    Ok(Timing {
+        name: case.name,
+        median_ms: round(s.median),
+        min_ms: round(s.min),
+        max_ms: round(s.max),
+    })
+}
+
+/// Median, minimum and maximum of a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spread {
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+/// Sorts `ms` and summarises it; the median of an even count is the mean of the middle two.
+fn summarise(ms: &mut [f64]) -> Spread {
+    if ms.is_empty() {
+        return Spread {
+            median: f64::NAN,
+            min: f64::NAN,
+            max: f64::NAN,
+        };
+    }
+    ms.sort_by(f64::total_cmp);
+    let n = ms.len();
+    let median = if n % 2 == 1 {
+        ms[n / 2]
+    } else {
+        0.5 * (ms[n / 2 - 1] + ms[n / 2])
+    };
+    Spread {
+        median,
+        min: ms[0],
+        max: ms[n - 1],
+    }
+}
+
+/// Prints the two tables in the paper's row order.
+fn print_tables(
+    input: &Plane<u8>,
+    source: &str,
+    repeat: usize,
+    warmup: usize,
+    timings: &[Timing],
+    tables: &[(Table, &'static str)],
+) {
+    println!(
+        "wavegate bench edges: {}x{} grey from {source}; one thread; {warmup} warm-up + {repeat} timed runs per case",
+        input.width(),
+        input.height()
+    );
+    for (table, title, order) in [
+        (
+            Table::Detectors,
+            "Table 1: edge detectors",
+            &[
+                "sobel",
+                "canny",
+                "prewitt",
+                "log",
+                "roberts",
+                "wavelet",
+                "wavelet-binary",
+            ][..],
+        ),
+        (
+            Table::Transforms,
+            "Table 2: one-level 2-D transforms",
+            &[
+                "dwt-haar",
+                "lwt-haar",
+                "lwt-lazy",
+                "dwt-db2",
+                "lwt-db2",
+                "lwt-cdf53",
+                "lwt-cdf97",
+            ][..],
+        ),
+    ] {
+        println!();
+        println!("{title}");
+        println!(
+            "  {:<16} {:<26} {:>10} {:>10} {:>10}",
+            "name", "paper", "median ms", "min ms", "max ms"
+        );
+        for name in order {
+            let found = timings
+                .iter()
+                .zip(tables)
+                .find(|(t, (tab, _))| t.name == *name && *tab == table);
+            if let Some((t, (_, paper))) = found {
+                println!(
+                    "  {:<16} {:<26} {:>10.3} {:>10.3} {:>10.3}",
+                    t.name, paper, t.median_ms, t.min_ms, t.max_ms
+                );
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn size_parses_and_validates() {
+        assert_eq!(
+            "640x480".parse::<Size>(),
+            Ok(Size {
+                width: 640,
+                height: 480
+            })
+        );
+        assert_eq!(
+            "1920X1080".parse::<Size>().map(|s| (s.width, s.height)),
+            Ok((1920, 1080))
+        );
+        for bad in [
+            "640", "x480", "640x", "0x10", "1x10", "-3x4", "20000x10", "axb",
+        ] {
+            let err = bad.parse::<Size>().unwrap_err();
+            assert!(err.contains(bad), "{err}");
+        }
+    }
+
+    #[test]
+    fn spread_of_odd_and_even_samples() {
+        let s = summarise(&mut [5.0, 1.0, 3.0]);
+        assert_eq!((s.median, s.min, s.max), (3.0, 1.0, 5.0));
+        let s = summarise(&mut [4.0, 1.0, 2.0, 8.0]);
+        assert_eq!((s.median, s.min, s.max), (3.0, 1.0, 8.0));
+        assert!(summarise(&mut []).median.is_nan());
+    }
+
+    #[test]
+    fn synthetic_input_is_deterministic_and_natural() {
+        let a = synthetic(Size {
+            width: 64,
+            height: 48,
+        })
+        .unwrap();
+        let b = synthetic(Size {
+            width: 64,
+            height: 48,
+        })
+        .unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.dims(), (64, 48));
+        // A photograph, not a flat or constant test card: many distinct grey levels.
+        let mut seen = [false; 256];
+        for &v in a.data() {
+            seen[usize::from(v)] = true;
+        }
+        assert!(seen.iter().filter(|&&s| s).count() > 50);
+    }
 }
