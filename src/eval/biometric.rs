@@ -1,1 +1,0 @@
-//! Biometric metrics (in progress).

@@ -1,0 +1,1 @@
+//! Face recognition protocols (in progress).
