@@ -50,15 +50,15 @@ pub struct CropGeometry {
 }
 
 impl Default for CropGeometry {
-    /// 64×64 with the eyes at (18.5, 22) and (44.5, 22): 26 px apart, the crop spanning
-    /// brows to chin and cheek to cheek.
+    /// 64×80 with the eyes at (21.5, 34) and (42.5, 34), 21 px apart: AT&T-like framing,
+    /// the whole head with hair line and jaw (both carry identity).
     fn default() -> Self {
         CropGeometry {
             width: 64,
-            height: 64,
+            height: 80,
             eyes: EyePair {
-                left: Point::new(18.5, 22.0),
-                right: Point::new(44.5, 22.0),
+                left: Point::new(21.5, 34.0),
+                right: Point::new(42.5, 34.0),
             },
         }
     }
@@ -213,10 +213,10 @@ mod tests {
 
     #[test]
     fn identity_warp_copies_pixels() {
-        let img = Plane::from_fn(64, 64, |x, y| ((x * 3 + y * 7) % 256) as u8);
+        let img = Plane::from_fn(64, 80, |x, y| ((x * 3 + y * 7) % 256) as u8);
         let g = CropGeometry::default();
         let crop = align_crop(&img, &g.eyes, &g).unwrap();
-        for y in 0..64 {
+        for y in 0..80 {
             for x in 0..64 {
                 assert!((crop.get(x, y) - f32::from(img.get(x, y))).abs() < 1e-3);
             }

@@ -86,7 +86,7 @@ pub struct EyeOptions {
 impl Default for EyeOptions {
     fn default() -> Self {
         EyeOptions {
-            mode: EyeMode::Locate,
+            mode: EyeMode::RegionGeometry,
             detected_prior: EyePrior {
                 left: (0.31, 0.38),
                 right: (0.69, 0.38),

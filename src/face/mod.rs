@@ -69,6 +69,16 @@ pub struct NormalisedFace {
     pub faces_found: usize,
 }
 
+/// How the aligned crop's illumination is normalised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IlluminationMode {
+    /// The Tan-Triggs chain (gamma, DoG, contrast equalisation); values in (-τ, τ).
+    TanTriggs,
+    /// Zero mean and unit standard deviation only (for comparison).
+    Standardise,
+}
+
 /// Settings of the whole normalisation chain.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PipelineOptions {
@@ -78,7 +88,9 @@ pub struct PipelineOptions {
     pub eyes: eyes::EyeOptions,
     /// The canonical crop.
     pub crop: CropGeometry,
-    /// Illumination normalisation.
+    /// Illumination normalisation method.
+    pub illumination_mode: IlluminationMode,
+    /// Tan-Triggs parameters (for [`IlluminationMode::TanTriggs`]).
     pub illumination: TanTriggsOptions,
     /// Smallest usable face side in frame pixels: smaller detections give `Ok(None)`.
     pub min_usable_face: u32,
@@ -90,6 +102,7 @@ impl Default for PipelineOptions {
             detect: DetectOptions::default(),
             eyes: eyes::EyeOptions::default(),
             crop: CropGeometry::default(),
+            illumination_mode: IlluminationMode::TanTriggs,
             illumination: TanTriggsOptions::default(),
             min_usable_face: 24,
         }
@@ -211,12 +224,35 @@ impl FacePipeline {
         }
         align::align_crop_into(image, eyes, &self.options.crop, &mut self.aligned)?;
         let mut out = Plane::new(self.options.crop.width, self.options.crop.height);
-        illumination::tan_triggs_into(
-            &self.aligned,
-            &self.options.illumination,
-            &mut self.scratch,
-            &mut out,
-        )?;
+        match self.options.illumination_mode {
+            IlluminationMode::TanTriggs => illumination::tan_triggs_into(
+                &self.aligned,
+                &self.options.illumination,
+                &mut self.scratch,
+                &mut out,
+            )?,
+            IlluminationMode::Standardise => {
+                let n = self.aligned.data().len() as f64;
+                let mean = self
+                    .aligned
+                    .data()
+                    .iter()
+                    .map(|&v| f64::from(v))
+                    .sum::<f64>()
+                    / n;
+                let var = self
+                    .aligned
+                    .data()
+                    .iter()
+                    .map(|&v| (f64::from(v) - mean).powi(2))
+                    .sum::<f64>()
+                    / n;
+                let inv = if var > 1e-12 { 1.0 / var.sqrt() } else { 0.0 };
+                for (o, &v) in out.data_mut().iter_mut().zip(self.aligned.data()) {
+                    *o = ((f64::from(v) - mean) * inv) as f32;
+                }
+            }
+        }
         Ok(out)
     }
 }
