@@ -7,4 +7,16 @@
 //! - [`dataset`]: the dataset layout, accumulation and ODS / OIS / AP (`collect_eval_bdry`).
 
 pub mod assign;
+pub mod correspond;
+pub mod dataset;
+pub mod image;
 pub mod thin;
+
+pub use correspond::{BoundaryMap, CorrespondOptions, Correspondence, Corresponder};
+pub use dataset::{
+    BenchmarkReport, DatasetItem, OisScore, PrPoint, Split, evaluate_dataset, list_split, quantize,
+};
+pub use image::{
+    BenchmarkOptions, GroundTruth, ImageCounts, ImageEvaluator, Thinning, evaluate_image,
+    thresholds,
+};
