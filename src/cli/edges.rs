@@ -5,8 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::bail;
-use wavegate::edges::Method;
+use wavegate::edges::hysteresis::{auto_thresholds, hysteresis};
+use wavegate::edges::nms::non_max_suppression;
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::{Method, binary, detect};
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
 use wavegate::wavelet::Wavelet;
@@ -116,6 +118,11 @@ struct Summary<'a> {
     input: &'a std::path::Path,
     output: &'a std::path::Path,
     method: &'static str,
+    /// The wavelet detector's settings (wavelet method only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wavelet: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    levels: Option<usize>,
     width: usize,
     height: usize,
     /// "strength" or "binary".
@@ -163,6 +170,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         input: &args.input,
         output: &args.output,
         method: method.name(),
+        wavelet: (method == Method::Wavelet).then(|| options.wavelet.name()),
+        levels: (method == Method::Wavelet).then_some(options.levels),
         width,
         height,
         map: if args.binary { "binary" } else { "strength" },
@@ -189,20 +198,28 @@ fn strength_map(
     method: Method,
     grey: &Plane<u8>,
     options: &WaveletEdgeOptions,
-) -> anyhow::Result<Plane<f32>> {
-    match method {
-        Method::Wavelet => Ok(wavelet_edges(grey, options)?.strength),
-        other => bail!("--method {} is not built yet", other.name()),
-    }
+) -> wavegate::Result<Plane<f32>> {
+    Ok(match method {
+        Method::Wavelet => wavelet_edges(grey, options)?.strength,
+        other => detect(other, grey)?.strength,
+    })
 }
 
-/// The 0/255 edge map of `method` (default settings, `options` for the wavelet).
+/// The 0/255 edge map of `method` (default settings, `options` for the wavelet): for the
+/// wavelet, its strength thinned along the gradient and thresholded by hysteresis with
+/// thresholds from the strength histogram.
 fn binary_map(
     method: Method,
-    _grey: &Plane<u8>,
-    _options: &WaveletEdgeOptions,
-) -> anyhow::Result<Plane<u8>> {
-    bail!("--binary for --method {} is not built yet", method.name())
+    grey: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+) -> wavegate::Result<Plane<u8>> {
+    match method {
+        Method::Wavelet => {
+            let thinned = non_max_suppression(&wavelet_edges(grey, options)?);
+            Ok(hysteresis(&thinned, auto_thresholds(&thinned)))
+        }
+        other => binary(other, grey),
+    }
 }
 
 /// An 8-bit picture of a strength plane and the strength that became white.

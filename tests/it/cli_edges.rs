@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::{Method, binary, detect};
 use wavegate::imageio::{Limits, read_grey};
+use wavegate::wavelet::{Boundary, MosaicOptions, Wavelet, mosaic, wavedec2};
 
 const BIN: &str = env!("CARGO_BIN_EXE_wavegate");
 
@@ -90,40 +92,127 @@ fn read_png(path: &Path) -> image::GrayImage {
 
 // ---------------------------------------------------------------- outputs
 
+/// The view scaling, recomputed the slow obvious way: sort, take the 99th percentile.
+fn reference_view(strength: &wavegate::Plane<f32>) -> Vec<u8> {
+    let mut sorted: Vec<f32> = strength.data().iter().map(|v| v.max(0.0)).collect();
+    sorted.sort_by(f32::total_cmp);
+    let mut white = sorted[((sorted.len() - 1) as f32 * 0.99).round() as usize];
+    if white <= 0.0 {
+        white = *sorted.last().unwrap();
+    }
+    assert!(white > 0.0, "a real photo has edges");
+    strength
+        .data()
+        .iter()
+        .map(|&s| (s * 255.0 / white).round().clamp(0.0, 255.0) as u8)
+        .collect()
+}
+
 #[test]
 fn edges_strength_png_is_the_library_strength_scaled_at_the_99th_percentile() {
     let dir = tmp();
     let input = bundled("253055.jpg");
-    let (out, png) = edges_on(&input, dir.path());
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for method in Method::ALL {
+        let png = dir.path().join(format!("{}.png", method.name()));
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--method"),
+            os(method.name()),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let got = read_png(&png);
+        assert_eq!(got.dimensions(), (481, 321));
+        let want = reference_view(&detect(method, &grey).unwrap().strength);
+        let mismatches = want
+            .iter()
+            .zip(got.as_raw())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(
+            mismatches,
+            0,
+            "{}: pixels off the reference scaling",
+            method.name()
+        );
+        // About 1% of the pixels clip to white (LoG's crossings are sparse: fewer).
+        let white_px = got.as_raw().iter().filter(|&&v| v == 255).count();
+        assert!(
+            white_px > 0 && white_px < got.as_raw().len() / 50,
+            "{white_px}"
+        );
+    }
+}
+
+#[test]
+fn edges_binary_png_is_the_library_binary_map() {
+    let dir = tmp();
+    let input = bundled("189080.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for method in Method::ALL {
+        let png = dir.path().join(format!("{}-binary.png", method.name()));
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--method"),
+            os(method.name()),
+            os("--binary"),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let got = read_png(&png);
+        let want = binary(method, &grey).unwrap();
+        assert_eq!(got.as_raw(), want.data(), "{}", method.name());
+        let on = got.as_raw().iter().filter(|&&v| v == 255).count();
+        assert!(got.as_raw().iter().all(|&v| v == 0 || v == 255));
+        assert!(
+            on > 100 && on < got.as_raw().len() / 4,
+            "{}: {on}",
+            method.name()
+        );
+    }
+}
+
+#[test]
+// The options struct may gain fields: set the two the CLI controls, keep the rest default.
+#[allow(clippy::field_reassign_with_default)]
+fn edges_wavelet_options_reach_the_detector() {
+    let dir = tmp();
+    let input = bundled("253055.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    let png = dir.path().join("lazy1.png");
+    let out = wavegate(&[
+        os("edges"),
+        input.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+        os("--wavelet"),
+        os("lazy"),
+        os("--levels"),
+        os("1"),
+    ]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let got = read_png(&png);
-
-    // Independent reference: the library's strength, scaled by a sorted-array quantile.
-    let grey = read_grey(&input, &Limits::default()).unwrap();
-    let strength = wavelet_edges(&grey, &WaveletEdgeOptions::default())
-        .unwrap()
-        .strength;
-    let mut sorted: Vec<f32> = strength.data().iter().map(|v| v.max(0.0)).collect();
-    sorted.sort_by(f32::total_cmp);
-    let white = sorted[((sorted.len() - 1) as f32 * 0.99).round() as usize];
-    assert!(white > 0.0, "a real photo has edges");
-    assert_eq!(got.dimensions(), (481, 321));
-    let mut mismatches = 0;
-    for (&s, &g) in strength.data().iter().zip(got.as_raw()) {
-        let want = (s * 255.0 / white).round().clamp(0.0, 255.0) as u8;
-        mismatches += usize::from(want != g);
-    }
-    assert_eq!(mismatches, 0, "pixels differing from the reference scaling");
-    // About 1% of the pixels clip to white, and most are dark.
-    let white_px = got.as_raw().iter().filter(|&&v| v == 255).count();
-    assert!(
-        white_px > 0 && white_px < got.as_raw().len() / 50,
-        "{white_px}"
-    );
+    let mut options = WaveletEdgeOptions::default();
+    options.wavelet = Wavelet::Lazy;
+    options.levels = 1;
+    let want = reference_view(&wavelet_edges(&grey, &options).unwrap().strength);
+    assert_eq!(read_png(&png).as_raw(), &want);
 }
 
 #[test]
@@ -149,6 +238,8 @@ fn edges_json_summary_and_wavelet_options() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
     assert_eq!(v["method"], "wavelet");
+    assert_eq!(v["wavelet"], "lazy");
+    assert_eq!(v["levels"], 1);
     assert_eq!(v["map"], "strength");
     assert_eq!(v["width"], 321);
     assert_eq!(v["height"], 481);
@@ -357,4 +448,96 @@ fn json_errors_are_one_json_object() {
     assert_eq!(out.status.code(), Some(2));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
     assert!(v["error"].as_str().unwrap().contains("gone.jpg"), "{v}");
+}
+
+// ---------------------------------------------------------------- wavelet
+
+#[test]
+fn wavelet_mosaic_png_is_the_library_mosaic() {
+    let dir = tmp();
+    let input = bundled("189080.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for (wavelet, boundary, levels) in [
+        (Wavelet::Haar, Boundary::Periodization, 3),
+        (Wavelet::Cdf97, Boundary::Symmetric, 2),
+        (Wavelet::Db2, Boundary::Periodization, 5),
+    ] {
+        let png = dir.path().join("mosaic.png");
+        let out = wavegate(&[
+            os("--json"),
+            os("wavelet"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--wavelet"),
+            os(wavelet.name()),
+            os("--boundary"),
+            os(boundary.name()),
+            os("--levels"),
+            os(&levels.to_string()),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(v["levels"], levels);
+        assert_eq!(v["wavelet"], wavelet.name());
+        let dec = wavedec2(&grey.to_f32(), wavelet, boundary, levels).unwrap();
+        let want = mosaic(&dec, &MosaicOptions::default());
+        let got = read_png(&png);
+        assert_eq!(
+            (got.width() as usize, got.height() as usize),
+            want.dims(),
+            "{wavelet:?}"
+        );
+        assert_eq!(
+            got.as_raw(),
+            want.data(),
+            "{wavelet:?} {boundary:?} {levels}"
+        );
+    }
+}
+
+#[test]
+fn wavelet_bad_input_and_levels() {
+    let dir = tmp();
+    let missing = dir.path().join("absent.pgm");
+    let png = dir.path().join("m.png");
+    let out = wavegate(&[
+        os("wavelet"),
+        missing.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "absent.pgm", &[]);
+    let corrupt = write(dir.path(), "corrupt.png", &small_png(40, 30)[..50]);
+    let out = wavegate(&[
+        os("wavelet"),
+        corrupt.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "corrupt.png", &[]);
+    // 481 x 321 allows 8 levels, not 9.
+    let input = bundled("253055.jpg");
+    let out = wavegate(&[
+        os("wavelet"),
+        input.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+        os("--levels"),
+        os("9"),
+    ]);
+    assert_one_line_error(&out, "253055.jpg", &["--levels 9", "at most 8"]);
+    assert!(!png.exists());
+    let unwritable = dir.path().join("no-dir").join("m.png");
+    let out = wavegate(&[
+        os("wavelet"),
+        input.as_os_str(),
+        os("-o"),
+        unwritable.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "no-dir", &[]);
 }
