@@ -277,6 +277,48 @@ mod tests {
         assert_eq!(z.data(), &[9.5, 0.0, 0.0, 0.0]);
     }
 
+    /// Slow obvious reference: per pixel, look at its four neighbours.
+    fn zero_crossings_reference(l: &Plane<f32>) -> Plane<f32> {
+        let (w, h) = l.dims();
+        Plane::from_fn(w, h, |x, y| {
+            let a = l.get(x, y);
+            let mut best = 0.0f32;
+            let neighbours = [
+                (x.wrapping_sub(1), y, false),
+                (x + 1, y, true),
+                (x, y.wrapping_sub(1), false),
+                (x, y + 1, true),
+            ];
+            for (qx, qy, p_first) in neighbours {
+                if qx >= w || qy >= h {
+                    continue;
+                }
+                let b = l.get(qx, qy);
+                let crosses = (a >= 0.0) != (b >= 0.0);
+                let mine = a.abs() < b.abs() || (a.abs() == b.abs() && p_first);
+                if crosses && mine {
+                    best = best.max((a - b).abs());
+                }
+            }
+            best
+        })
+    }
+
+    #[test]
+    fn zero_crossings_match_reference_on_random_planes() {
+        let mut state = 99u32;
+        let mut z = Plane::new(0, 0);
+        for (w, h) in [(1, 1), (1, 6), (7, 1), (13, 11), (32, 9)] {
+            let l = Plane::from_fn(w, h, |_, _| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                // Few levels, so that ties and exact zeros occur.
+                f32::from((state >> 28) as u8) - 7.0
+            });
+            zero_crossings_into(&l, &mut z);
+            assert_eq!(z, zero_crossings_reference(&l), "{w}x{h}");
+        }
+    }
+
     #[test]
     fn flat_laplacian_has_no_crossings() {
         let mut z = Plane::new(0, 0);

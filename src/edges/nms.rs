@@ -7,6 +7,11 @@
 //! exactly as `imageproc::edges::canny` does, so the two agree pixel for pixel. The sector test
 //! uses `tan 22.5° = √2 − 1` and `tan 67.5° = √2 + 1` on `|gx|`, `|gy|` instead of `atan2`.
 //!
+//! [`NmsMode::Interpolated`] instead compares with the strengths linearly interpolated at one
+//! pixel step either way along the exact gradient direction (Canny's original formulation),
+//! keeping a pixel strictly above its forward neighbour and at least its backward one, so that
+//! plateaus thin to one pixel.
+//!
 //! Border: the one-pixel frame of the output is 0 (a frame pixel lacks a neighbour on one side
 //! of some directions), again as imageproc does.
 
@@ -17,6 +22,16 @@ use crate::plane::Plane;
 const TAN_22_5: f32 = std::f32::consts::SQRT_2 - 1.0;
 /// `tan(67.5°)`: above this `|gy| / |gx|` the gradient is vertical.
 const TAN_67_5: f32 = std::f32::consts::SQRT_2 + 1.0;
+
+/// How the neighbours along the gradient are taken.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum NmsMode {
+    /// The two 8-neighbours of the nearest of four sectors; ties kept (imageproc's Canny).
+    #[default]
+    Sectors,
+    /// Linear interpolation between two 8-neighbours at the exact direction; plateaus thinned.
+    Interpolated,
+}
 
 /// The thinned strength: `map.strength` where it is a maximum along the gradient, else 0.
 ///
@@ -43,6 +58,12 @@ pub fn non_max_suppression(map: &EdgeMap) -> Plane<f32> {
 /// allocation is reused).
 #[track_caller]
 pub fn non_max_suppression_into(map: &EdgeMap, out: &mut Plane<f32>) {
+    non_max_suppression_with(map, NmsMode::Sectors, out);
+}
+
+/// Non-maximum suppression with a chosen [`NmsMode`], into `out` (resized).
+#[track_caller]
+pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f32>) {
     let (w, h) = map.strength.dims();
     assert!(
         map.gx.dims() == (w, h) && map.gy.dims() == (w, h),
@@ -53,6 +74,10 @@ pub fn non_max_suppression_into(map: &EdgeMap, out: &mut Plane<f32>) {
     );
     out.reshape(w, h, 0.0);
     if w < 3 || h < 3 {
+        return;
+    }
+    if mode == NmsMode::Interpolated {
+        interpolated(map, out);
         return;
     }
     let s = map.strength.data();
@@ -82,6 +107,43 @@ pub fn non_max_suppression_into(map: &EdgeMap, out: &mut Plane<f32>) {
                 (down[x - 1], up[x + 1])
             };
             if v >= n1 && v >= n2 {
+                out_row[x] = v;
+            }
+        }
+    }
+}
+
+/// [`NmsMode::Interpolated`] on a map of at least 3×3, `out` already zeroed and sized.
+fn interpolated(map: &EdgeMap, out: &mut Plane<f32>) {
+    let (w, h) = map.strength.dims();
+    let s = map.strength.data();
+    for y in 1..h - 1 {
+        let gx_row = map.gx.row(y);
+        let gy_row = map.gy.row(y);
+        let out_row = out.row_mut(y);
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            let v = s[i];
+            if v <= 0.0 {
+                continue;
+            }
+            let (gx, gy) = (gx_row[x], gy_row[x]);
+            let (ax, ay) = (gx.abs(), gy.abs());
+            if !(ax > 0.0 || ay > 0.0) {
+                continue; // no direction (or NaN): not a ridge
+            }
+            // Offsets of the axis neighbour and the diagonal one on the forward side.
+            let step_x: isize = if gx < 0.0 { -1 } else { 1 };
+            let step_y: isize = if gy < 0.0 { -(w as isize) } else { w as isize };
+            let (axis, diagonal, r) = if ax >= ay {
+                (step_x, step_x + step_y, ay / ax)
+            } else {
+                (step_y, step_x + step_y, ax / ay)
+            };
+            let at = |offset: isize| s[i.wrapping_add_signed(offset)];
+            let forward = (1.0 - r) * at(axis) + r * at(diagonal);
+            let backward = (1.0 - r) * at(-axis) + r * at(-diagonal);
+            if v > forward && v >= backward {
                 out_row[x] = v;
             }
         }
@@ -163,6 +225,35 @@ mod tests {
             0.0, 0.0, 0.0, 0.0,
         ];
         assert_eq!(thin.data(), expected.as_slice());
+    }
+
+    #[test]
+    fn interpolated_mode_thins_plateaus_and_follows_oblique_gradients() {
+        // A two-pixel-wide plateau across a horizontal gradient: one column survives.
+        let strength = Plane::from_fn(6, 3, |x, _| [1.0, 2.0, 6.0, 6.0, 2.0, 1.0][x]);
+        let mut thin = Plane::new(0, 0);
+        non_max_suppression_with(
+            &map_from(strength, 1.0, 0.0),
+            NmsMode::Interpolated,
+            &mut thin,
+        );
+        assert_eq!(thin.row(1), &[0.0, 0.0, 0.0, 6.0, 0.0, 0.0]);
+        // Gradient (2, 1): forward point between (x+1, y) and (x+1, y+1) with weight 1/2.
+        #[rustfmt::skip]
+        let strength = Plane::from_vec(3, 3, vec![
+            4.0, 0.0, 0.0,
+            0.0, 5.0, 4.0,
+            0.0, 0.0, 7.0,
+        ]).unwrap();
+        let mut map = map_from(strength, 2.0, 1.0);
+        non_max_suppression_with(&map, NmsMode::Interpolated, &mut thin);
+        assert_eq!(thin.get(1, 1), 0.0, "forward (4 + 7) / 2 = 5.5 beats 5");
+        map.strength.set(2, 2, 5.0);
+        non_max_suppression_with(&map, NmsMode::Interpolated, &mut thin);
+        assert_eq!(thin.get(1, 1), 5.0, "forward 4.5, backward (0 + 4) / 2 = 2");
+        // The sector mode compares with (2, 2) and (0, 0) only (angle 26.6° is diagonal).
+        non_max_suppression_with(&map, NmsMode::Sectors, &mut thin);
+        assert_eq!(thin.get(1, 1), 5.0);
     }
 
     #[test]

@@ -242,8 +242,9 @@ fn real_image_gives_plausible_edge_densities() {
     }
 }
 
-/// Median of `repeat` timings of `f`, in ms.
-fn median_ms(repeat: usize, mut f: impl FnMut()) -> f64 {
+/// Minimum and median of `repeat` timings of `f`, in ms (the minimum is the figure to trust
+/// on a shared, loaded machine: preemption only ever adds time).
+fn median_ms(repeat: usize, mut f: impl FnMut()) -> (f64, f64) {
     let mut times: Vec<f64> = (0..repeat)
         .map(|_| {
             let t = std::time::Instant::now();
@@ -252,7 +253,7 @@ fn median_ms(repeat: usize, mut f: impl FnMut()) -> f64 {
         })
         .collect();
     times.sort_by(f64::total_cmp);
-    times[repeat / 2]
+    (times[0], times[repeat / 2])
 }
 
 /// Speed at 640×480, one thread. Run with
@@ -278,7 +279,9 @@ fn timing_640x480() {
     let mut thin = Plane::new(0, 0);
     let mut bin = Plane::new(0, 0);
     let options = GradientOptions::default();
-    let report = |name: &str, ms: f64| println!("{name:<28} {ms:8.3} ms");
+    let report = |name: &str, (min, median): (f64, f64)| {
+        println!("{name:<28} min {min:8.3} ms   median {median:8.3} ms")
+    };
     report(
         "sobel dx+dy (i16)",
         median_ms(repeat, || {
