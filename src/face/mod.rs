@@ -20,6 +20,7 @@ pub mod feature;
 pub mod hausdorff;
 pub mod illumination;
 pub mod lines;
+pub mod profiles;
 
 pub use align::{CropGeometry, EyePair, Point};
 pub use detect::{DetectOptions, FaceDetector};
@@ -27,6 +28,7 @@ pub use feature::{FeatureOptions, features, features_with};
 pub use hausdorff::{LineHausdorffOptions, line_similarity, line_similarity_with};
 pub use illumination::TanTriggsOptions;
 pub use lines::{LineEdgeMap, LineOptions, Segment, line_edge_map, line_edge_map_with};
+pub use profiles::{FeatureRows, LineProfiles, line_profiles};
 
 use crate::error::{Error, Result};
 use crate::plane::Plane;

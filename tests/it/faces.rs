@@ -687,3 +687,71 @@ fn debug_crops() {
     }
     wavegate::imageio::write_png_grey(format!("{out}/crops.png"), &m).unwrap();
 }
+
+fn wavegate_cmd() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_wavegate"))
+}
+
+#[test]
+fn cli_detect_prints_boxes_and_exit_codes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_png = tmp.path().join("boxes.png");
+    let out = wavegate_cmd()
+        .args(["--json", "detect"])
+        .arg(bundled("yale/subject02.normal.png"))
+        .arg("-o")
+        .arg(&out_png)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let boxes: Vec<wavegate::face::FaceBox> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(boxes.len(), 1);
+    let drawn = image::open(&out_png).unwrap();
+    assert_eq!((drawn.width(), drawn.height()), (320, 243));
+
+    // No face: exit 1 with a message.
+    let blank = tmp.path().join("blank.png");
+    wavegate::imageio::write_png_grey(&blank, &wavegate::Plane::filled(320, 243, 180u8)).unwrap();
+    let out = wavegate_cmd().arg("detect").arg(&blank).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no face found"));
+
+    // Not an image: exit 2.
+    let junk = tmp.path().join("junk.png");
+    std::fs::write(&junk, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let out = wavegate_cmd()
+        .args(["--json", "detect"])
+        .arg(&junk)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("error"));
+}
+
+#[test]
+fn cli_lines_draws_an_overlay() {
+    let tmp = tempfile::tempdir().unwrap();
+    let png = tmp.path().join("lines.png");
+    let out = wavegate_cmd()
+        .args(["--json", "lines", "--cropped"])
+        .arg(bundled("att/s2/1.pgm"))
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["segments"].as_u64().unwrap() > 20);
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (256, 320));
+}
