@@ -25,6 +25,10 @@ pub struct Args {
     /// Largest face side searched, in pixels.
     #[arg(long, default_value_t = DetectOptions::default().max_face)]
     pub max_face: u32,
+    /// Also time N runs (decode + detect, and decode + detect + align + normalise +
+    /// features) and print the medians in milliseconds on stderr (or in the JSON).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub repeat: Option<u32>,
 }
 
 /// Runs the command: exit 0 with faces, 1 when none was found, 2 on error.
@@ -40,16 +44,34 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(out) = &args.output {
         draw(&frame, &boxes, out)?;
     }
+    let timing = match args.repeat {
+        Some(n) => Some(time_runs(&args.image, options, n)?),
+        None => None,
+    };
     if json {
-        println!("{}", serde_json::to_string(&boxes)?);
-    } else if boxes.is_empty() {
+        match timing {
+            Some(t) => println!(
+                "{}",
+                serde_json::json!({ "faces": boxes, "detect_ms_median": t.0, "pipeline_ms_median": t.1 })
+            ),
+            None => println!("{}", serde_json::to_string(&boxes)?),
+        }
+    } else if let Some(t) = timing {
+        eprintln!(
+            "median over {} runs: decode+detect {:.2} ms, decode+detect+align+normalise+features {:.2} ms",
+            args.repeat.unwrap_or(1),
+            t.0,
+            t.1
+        );
+    }
+    if !json && boxes.is_empty() {
         eprintln!(
             "wavegate: no face found in {} (searched faces of {}-{} px)",
             args.image.display(),
             options.min_face,
             options.max_face
         );
-    } else {
+    } else if !json {
         for (i, b) in boxes.iter().enumerate() {
             println!(
                 "face {}: x {} y {} width {} height {} score {:.2}",
@@ -67,6 +89,36 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Median milliseconds of (decode + detect) and (decode + whole face chain + features).
+fn time_runs(path: &std::path::Path, options: DetectOptions, n: u32) -> anyhow::Result<(f64, f64)> {
+    use std::time::Instant;
+    use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, features};
+    let mut detector = FaceDetector::new(options)?;
+    let mut pipeline = FacePipeline::new(PipelineOptions {
+        detect: options,
+        ..PipelineOptions::default()
+    })?;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for _ in 0..n {
+        let t = Instant::now();
+        let frame = read_grey(path, &Limits::default())?;
+        std::hint::black_box(detector.detect(&frame)?);
+        a.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let frame = read_grey(path, &Limits::default())?;
+        if let Some(face) = pipeline.normalise(&frame, Acquisition::Frame)? {
+            std::hint::black_box(features(&face));
+        }
+        b.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok((median(a), median(b)))
 }
 
 fn draw(
