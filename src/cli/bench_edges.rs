@@ -8,9 +8,19 @@ use std::str::FromStr;
 use std::time::Instant;
 
 use anyhow::Context;
+use std::hint::black_box;
+use wavegate::edges::EdgeMap;
+use wavegate::edges::canny::{Canny, CannyOptions, CannyScratch};
+use wavegate::edges::hysteresis::{auto_thresholds, hysteresis_into};
+use wavegate::edges::log::{LogDetector, LogOptions, LogScratch};
+use wavegate::edges::nms::non_max_suppression_into;
+use wavegate::edges::prewitt::prewitt_into;
+use wavegate::edges::roberts::{RobertsOptions, roberts_into};
+use wavegate::edges::sobel::{GradientOptions, GradientScratch, sobel_into};
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
 use wavegate::imageio::{Limits, decode_grey, from_gray_image, read_grey, to_gray_image};
 use wavegate::plane::Plane;
+use wavegate::wavelet::{Boundary, Level2d, Wavelet, dwt2_into, lwt2_into};
 
 /// The bundled photograph that `--size` resizes (BSDS500 val 253055, see tests/data/images).
 const BUNDLED_JPEG: &[u8] = include_bytes!("../../tests/data/images/253055.jpg");
@@ -24,7 +34,9 @@ const BUNDLED_NAME: &str = "tests/data/images/253055.jpg";
     image decoded once before timing. Each case first runs its warm-up iterations, then \
     --repeat timed iterations, each timed alone; the buffers are allocated once and reused \
     (the `_into` functions). The transforms (lwt-*, dwt-*) are one-level 2-D forward \
-    transforms of the image converted once to f32.\n\n\
+    transforms (periodization mode) of the image converted once to f32. canny and log are \
+    the whole detectors (smoothing to 0/255 edges); sobel, prewitt, roberts and wavelet give \
+    the grey strength with its gradient; wavelet-binary adds thinning and hysteresis.\n\n\
     With --size (default 640x480) the input is the bundled BSDS500 photograph 253055 \
     (481x321), converted to grey and resized to WxH with a bilinear (triangle) filter: a \
     deterministic natural image at any size. With --image the given file is used as it is.\n\n\
@@ -143,12 +155,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let repeat = args.repeat.get();
     let warmup = args.warmup.unwrap_or((repeat / 10).max(3));
 
+    let input_f32 = input.to_f32();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .context("cannot build the one-thread pool")?;
     let (timings, tables) = pool.install(|| -> anyhow::Result<_> {
-        let mut cases = cases(&input);
+        let mut cases = cases(&input, &input_f32)?;
         let mut timings = Vec::with_capacity(cases.len());
         let mut tables = Vec::with_capacity(cases.len());
         for case in &mut cases {
@@ -180,9 +193,74 @@ fn synthetic(size: Size) -> anyhow::Result<Plane<u8>> {
     Ok(from_gray_image(&resized))
 }
 
-/// Every case, in the order `--json` lists them (issue 2's names).
-fn cases(input: &Plane<u8>) -> Vec<Case<'_>> {
-    let mut out: Vec<Case<'_>> = Vec::new();
+/// Every case, in the order `--json` lists them (issue 2's names). Setup that a real pipeline
+/// does once (detector kernels, buffers, the f32 copy of the input) happens here, untimed.
+fn cases<'a>(input: &'a Plane<u8>, input_f32: &'a Plane<f32>) -> anyhow::Result<Vec<Case<'a>>> {
+    let mut out: Vec<Case<'a>> = Vec::new();
+    let gradient = GradientOptions::default();
+
+    let (mut scratch, mut map) = (GradientScratch::default(), EdgeMap::new(0, 0));
+    out.push(Case {
+        name: "sobel",
+        table: Table::Detectors,
+        paper: "Sobel",
+        run: Box::new(move || {
+            sobel_into(input, &gradient, &mut scratch, &mut map);
+            black_box(&map);
+            Ok(())
+        }),
+    });
+
+    let (mut scratch, mut map) = (GradientScratch::default(), EdgeMap::new(0, 0));
+    out.push(Case {
+        name: "prewitt",
+        table: Table::Detectors,
+        paper: "Prewitt",
+        run: Box::new(move || {
+            prewitt_into(input, &gradient, &mut scratch, &mut map);
+            black_box(&map);
+            Ok(())
+        }),
+    });
+
+    let roberts = RobertsOptions::default();
+    let mut map = EdgeMap::new(0, 0);
+    out.push(Case {
+        name: "roberts",
+        table: Table::Detectors,
+        paper: "Roberts",
+        run: Box::new(move || {
+            roberts_into(input, &roberts, &mut map);
+            black_box(&map);
+            Ok(())
+        }),
+    });
+
+    let canny = Canny::new(&CannyOptions::default())?;
+    let (mut scratch, mut edges) = (CannyScratch::default(), Plane::new(0, 0));
+    out.push(Case {
+        name: "canny",
+        table: Table::Detectors,
+        paper: "Canny",
+        run: Box::new(move || {
+            black_box(canny.detect_into(input, &mut scratch, &mut edges));
+            black_box(&edges);
+            Ok(())
+        }),
+    });
+
+    let log = LogDetector::new(&LogOptions::default())?;
+    let (mut scratch, mut edges) = (LogScratch::default(), Plane::new(0, 0));
+    out.push(Case {
+        name: "log",
+        table: Table::Detectors,
+        paper: "zero-cross (LoG)",
+        run: Box::new(move || {
+            black_box(log.detect_into(input, &mut scratch, &mut edges));
+            black_box(&edges);
+            Ok(())
+        }),
+    });
 
     let options = WaveletEdgeOptions::default();
     out.push(Case {
@@ -190,11 +268,76 @@ fn cases(input: &Plane<u8>) -> Vec<Case<'_>> {
         table: Table::Detectors,
         paper: "proposed (grey strength)",
         run: Box::new(move || {
-            std::hint::black_box(wavelet_edges(input, &options)?);
+            black_box(wavelet_edges(input, &options)?);
             Ok(())
         }),
     });
-    out
+
+    let options = WaveletEdgeOptions::default();
+    let (mut thinned, mut edges) = (Plane::new(0, 0), Plane::new(0, 0));
+    out.push(Case {
+        name: "wavelet-binary",
+        table: Table::Detectors,
+        paper: "proposed + thin + hysteresis",
+        run: Box::new(move || {
+            let map = wavelet_edges(input, &options)?;
+            non_max_suppression_into(&map, &mut thinned);
+            hysteresis_into(&thinned, auto_thresholds(&thinned), &mut edges);
+            black_box(&edges);
+            Ok(())
+        }),
+    });
+
+    for (name, wavelet) in [
+        ("lwt-lazy", Wavelet::Lazy),
+        ("lwt-haar", Wavelet::Haar),
+        ("lwt-db2", Wavelet::Db2),
+        ("lwt-cdf53", Wavelet::Cdf53),
+        ("lwt-cdf97", Wavelet::Cdf97),
+    ] {
+        let mut level = Level2d::new();
+        out.push(Case {
+            name,
+            table: Table::Transforms,
+            paper: paper_transform(name),
+            run: Box::new(move || {
+                lwt2_into(input_f32, wavelet, TRANSFORM_BOUNDARY, &mut level)?;
+                black_box(&level);
+                Ok(())
+            }),
+        });
+    }
+    for (name, wavelet) in [("dwt-haar", Wavelet::Haar), ("dwt-db2", Wavelet::Db2)] {
+        let mut level = Level2d::new();
+        out.push(Case {
+            name,
+            table: Table::Transforms,
+            paper: paper_transform(name),
+            run: Box::new(move || {
+                dwt2_into(input_f32, wavelet, TRANSFORM_BOUNDARY, &mut level)?;
+                black_box(&level);
+                Ok(())
+            }),
+        });
+    }
+    Ok(out)
+}
+
+/// The boundary mode of the timed transforms (exact half-size bands, no redundancy).
+const TRANSFORM_BOUNDARY: Boundary = Boundary::Periodization;
+
+/// The paper's label of a transform case.
+fn paper_transform(name: &str) -> &'static str {
+    match name {
+        "lwt-lazy" => "LWT lazy",
+        "lwt-haar" => "LWT Haar",
+        "lwt-db2" => "LWT db2",
+        "lwt-cdf53" => "LWT CDF 5/3 (extra)",
+        "lwt-cdf97" => "LWT CDF 9/7 (extra)",
+        "dwt-haar" => "DWT Haar",
+        "dwt-db2" => "DWT db2",
+        _ => "",
+    }
 }
 
 /// Warms up, then times `repeat` iterations one by one.
@@ -295,7 +438,7 @@ fn print_tables(
         println!();
         println!("{title}");
         println!(
-            "  {:<16} {:<26} {:>10} {:>10} {:>10}",
+            "  {:<16} {:<30} {:>10} {:>10} {:>10}",
             "name", "paper", "median ms", "min ms", "max ms"
         );
         for name in order {
@@ -305,7 +448,7 @@ fn print_tables(
                 .find(|(t, (tab, _))| t.name == *name && *tab == table);
             if let Some((t, (_, paper))) = found {
                 println!(
-                    "  {:<16} {:<26} {:>10.3} {:>10.3} {:>10.3}",
+                    "  {:<16} {:<30} {:>10.3} {:>10.3} {:>10.3}",
                     t.name, paper, t.median_ms, t.min_ms, t.max_ms
                 );
             }

@@ -541,3 +541,125 @@ fn wavelet_bad_input_and_levels() {
     ]);
     assert_one_line_error(&out, "no-dir", &[]);
 }
+
+// ---------------------------------------------------------------- bench edges
+
+/// Issue 2's names, in its order.
+const BENCH_NAMES: [&str; 14] = [
+    "sobel",
+    "prewitt",
+    "roberts",
+    "canny",
+    "log",
+    "wavelet",
+    "wavelet-binary",
+    "lwt-lazy",
+    "lwt-haar",
+    "lwt-db2",
+    "lwt-cdf53",
+    "lwt-cdf97",
+    "dwt-haar",
+    "dwt-db2",
+];
+
+#[test]
+fn bench_edges_json_has_every_case_with_a_consistent_spread() {
+    let dir = tmp();
+    let saved = dir.path().join("timed.png");
+    let out = wavegate(&[
+        os("--json"),
+        os("bench"),
+        os("edges"),
+        os("--size"),
+        os("96x64"),
+        os("--repeat"),
+        os("3"),
+        os("--warmup"),
+        os("1"),
+        os("--save-input"),
+        saved.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    let rows = v.as_array().expect("a JSON array");
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, BENCH_NAMES);
+    for r in rows {
+        let obj = r.as_object().unwrap();
+        assert_eq!(obj.len(), 4, "{r}");
+        let (med, min, max) = (
+            r["median_ms"].as_f64().unwrap(),
+            r["min_ms"].as_f64().unwrap(),
+            r["max_ms"].as_f64().unwrap(),
+        );
+        assert!(min >= 0.0 && min <= med && med <= max, "{r}");
+    }
+    // The saved input is the bundled photo resized, at the requested size.
+    let img = read_png(&saved);
+    assert_eq!(img.dimensions(), (96, 64));
+}
+
+#[test]
+fn bench_edges_tables_on_a_given_image() {
+    let input = bundled("189080.jpg");
+    let out = wavegate(&[
+        os("bench"),
+        os("edges"),
+        os("--image"),
+        input.as_os_str(),
+        os("--repeat"),
+        os("1"),
+        os("--warmup"),
+        os("0"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("321x481"), "{text}");
+    let t1 = text.find("Table 1").expect("Table 1");
+    let t2 = text.find("Table 2").expect("Table 2");
+    for name in BENCH_NAMES {
+        let at = text
+            .find(&format!("  {name} "))
+            .unwrap_or_else(|| panic!("{name} missing:\n{text}"));
+        let in_t1 = at > t1 && at < t2;
+        assert_eq!(
+            in_t1,
+            !name.starts_with("lwt-") && !name.starts_with("dwt-"),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn bench_edges_bad_arguments() {
+    let dir = tmp();
+    let missing = dir.path().join("nothing-here.png");
+    let out = wavegate(&[os("bench"), os("edges"), os("--image"), missing.as_os_str()]);
+    assert_one_line_error(&out, "nothing-here.png", &[]);
+    // --size and --image together, and a malformed size, are refused by the parser.
+    let photo = bundled("253055.jpg");
+    for args in [
+        vec![
+            os("bench"),
+            os("edges"),
+            os("--size"),
+            os("64x64"),
+            os("--image"),
+            photo.as_os_str(),
+        ],
+        vec![os("bench"), os("edges"), os("--size"), os("64by64")],
+        vec![os("bench"), os("edges"), os("--repeat"), os("0")],
+    ] {
+        let out = wavegate(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    }
+}
