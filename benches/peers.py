@@ -14,7 +14,9 @@ For each size it runs `target/release/wavegate bench edges --size WxH --json
 --save-input FILE`, which times our detectors and transforms (one thread, buffers reused)
 and writes the exact grey input it timed; OpenCV (cv2.setNumThreads(1)) and PyWavelets are
 then timed on that same file, each call timed alone after a warm-up, median/min/max in ms.
-A ratio below 1 means wavegate is faster.
+A ratio below 1 means wavegate is faster. The min column is the steadier one on a busy
+machine (it compares the runs least disturbed by other processes); the imageproc rows come
+from criterion, whose "min-max" is the confidence interval of its median.
 """
 
 import argparse
@@ -50,7 +52,7 @@ def timed(fn, repeat, warmup):
     return {"median_ms": statistics.median(ms), "min_ms": min(ms), "max_ms": max(ms)}
 
 
-def opencv_cases(img, log_sigma):
+def opencv_cases(img, log_sigma, canny_sigma):
     """The OpenCV and PyWavelets calls, as name -> (description, function)."""
     f32 = img.astype(np.float32)
     prewitt_x = np.array([[-1, 0, 1], [-1, 0, 1], [-1, 0, 1]], np.float32)
@@ -91,11 +93,15 @@ def opencv_cases(img, log_sigma):
         "cv-prewitt-mag": ("OpenCV filter2D Prewitt dx+dy + magnitude", prewitt_mag),
         "cv-roberts-mag": ("OpenCV filter2D Roberts + magnitude", roberts_mag),
         "cv-canny": ("OpenCV Canny 50/150 (no pre-blur)", lambda: cv2.Canny(img, 50, 150)),
+        "cv-canny-blur": (
+            f"OpenCV GaussianBlur σ={canny_sigma} + Canny 50/150 L2",
+            lambda: cv2.Canny(cv2.GaussianBlur(img, (0, 0), canny_sigma), 50, 150, L2gradient=True),
+        ),
         "cv-log": (f"OpenCV GaussianBlur σ={log_sigma} + Laplacian (no zero-crossings)", log_response),
-        "pywt-haar": ("PyWavelets dwt2 haar (f32)", lambda: pywt.dwt2(f32, "haar")),
-        "pywt-db2": ("PyWavelets dwt2 db2 (f32)", lambda: pywt.dwt2(f32, "db2")),
-        "pywt-bior2.2": ("PyWavelets dwt2 bior2.2 (f32)", lambda: pywt.dwt2(f32, "bior2.2")),
-        "pywt-bior4.4": ("PyWavelets dwt2 bior4.4 (f32)", lambda: pywt.dwt2(f32, "bior4.4")),
+        "pywt-haar": ("PyWavelets dwt2 haar (f32, periodization)", lambda: pywt.dwt2(f32, "haar", mode="periodization")),
+        "pywt-db2": ("PyWavelets dwt2 db2 (f32, periodization)", lambda: pywt.dwt2(f32, "db2", mode="periodization")),
+        "pywt-bior2.2": ("PyWavelets dwt2 bior2.2 (f32, periodization)", lambda: pywt.dwt2(f32, "bior2.2", mode="periodization")),
+        "pywt-bior4.4": ("PyWavelets dwt2 bior4.4 (f32, periodization)", lambda: pywt.dwt2(f32, "bior4.4", mode="periodization")),
     }
 
 
@@ -107,10 +113,12 @@ PAIRS = [
     ("prewitt", "cv-prewitt-mag"),
     ("roberts", "cv-roberts-mag"),
     ("canny", "cv-canny"),
+    ("canny", "cv-canny-blur"),
     ("log", "cv-log"),
     ("wavelet", "cv-sobel-mag16"),
     ("wavelet", "cv-sobel-mag"),
     ("wavelet-binary", "cv-canny"),
+    ("wavelet-binary", "cv-canny-blur"),
     ("lwt-haar", "pywt-haar"),
     ("dwt-haar", "pywt-haar"),
     ("lwt-lazy", "pywt-haar"),
@@ -144,7 +152,7 @@ def imageproc_from_criterion(size):
     return out
 
 
-def run_size(exe, size, repeat, warmup, tmp, log_sigma):
+def run_size(exe, size, repeat, warmup, tmp, log_sigma, canny_sigma):
     png = os.path.join(tmp, f"input-{size}.png")
     cmd = [exe, "bench", "edges", "--size", size, "--repeat", str(repeat), "--json", "--save-input", png]
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -155,7 +163,7 @@ def run_size(exe, size, repeat, warmup, tmp, log_sigma):
     if img is None:
         sys.exit(f"peers.py: cannot read {png}")
     peers = {}
-    for name, (label, fn) in opencv_cases(img, log_sigma).items():
+    for name, (label, fn) in opencv_cases(img, log_sigma, canny_sigma).items():
         peers[name] = (label, timed(fn, repeat, warmup))
     peers.update(imageproc_from_criterion(size))
     return ours, peers
@@ -169,8 +177,8 @@ def markdown(size, ours, peers):
     lines = [
         f"#### {size}, one thread (median ms; min-max in brackets)",
         "",
-        "| wavegate | ms | peer | ms | ours / peer |",
-        "| --- | ---: | --- | ---: | ---: |",
+        "| wavegate | ms | peer | ms | ours / peer (median) | ours / peer (min) |",
+        "| --- | ---: | --- | ---: | ---: | ---: |",
     ]
     for a, b in PAIRS:
         if a not in ours or b not in peers:
@@ -178,9 +186,11 @@ def markdown(size, ours, peers):
         o = ours[a]
         label, p = peers[b]
         ratio = o["median_ms"] / p["median_ms"]
+        ratio_min = o["min_ms"] / p["min_ms"] if p["min_ms"] > 0 else float("nan")
         lines.append(
             f"| `{a}` | {fmt(o['median_ms'])} ({fmt(o['min_ms'])}-{fmt(o['max_ms'])}) "
-            f"| {label} | {fmt(p['median_ms'])} ({fmt(p['min_ms'])}-{fmt(p['max_ms'])}) | {ratio:.2f} |"
+            f"| {label} | {fmt(p['median_ms'])} ({fmt(p['min_ms'])}-{fmt(p['max_ms'])}) "
+            f"| {ratio:.2f} | {ratio_min:.2f} |"
         )
     missing = sorted({a for a, _ in PAIRS} - set(ours))
     if missing:
@@ -207,6 +217,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=50)
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--log-sigma", type=float, default=2.0, help="σ of the OpenCV LoG peer (match ours)")
+    ap.add_argument("--canny-sigma", type=float, default=1.4, help="σ of the blurred OpenCV Canny peer (match ours)")
     ap.add_argument("--json", action="store_true", help="also print all raw timings as JSON")
     args = ap.parse_args()
     if not os.path.exists(args.wavegate):
@@ -220,7 +231,9 @@ def main():
     print()
     with tempfile.TemporaryDirectory() as tmp:
         for size in args.sizes.split(","):
-            ours, peers = run_size(args.wavegate, size.strip(), args.repeat, args.warmup, tmp, args.log_sigma)
+            ours, peers = run_size(
+                args.wavegate, size.strip(), args.repeat, args.warmup, tmp, args.log_sigma, args.canny_sigma
+            )
             print(markdown(size.strip(), ours, peers))
             print()
             raw[size] = {"wavegate": ours, "peers": {k: v[1] | {"label": v[0]} for k, v in peers.items()}}
