@@ -52,6 +52,10 @@ impl std::fmt::Display for AcquisitionMode {
 pub struct ModelInfo {
     /// `"pca"` or `"pca-lda"`: what the fit actually used (LDA needs two or more people).
     pub projection: String,
+    /// `"none"` or `"whiten"`: the axis scaling.
+    pub whitening: String,
+    /// The LDA ridge (fraction of the mean within-class variance added to its diagonal).
+    pub regularisation: f64,
     /// Feature vector length the model takes.
     pub input_dim: usize,
     /// Template length the model gives.

@@ -1,1 +1,720 @@
-//! Integration tests: checkpoint.
+//! Integration tests: checkpoint (enrol, verify, identify, gallery maintenance, integrity,
+//! crash safety, concurrency, audit log, bad input), through the real binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sha2::{Digest, Sha256};
+
+const KEY: &str = "test-key-for-checkpoint";
+const DEMO_KEY: &str = "demo-key-not-secret";
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_wavegate")
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn data() -> PathBuf {
+    repo().join("tests/data/checkpoint")
+}
+
+fn probes() -> PathBuf {
+    repo().join("tests/data/probes")
+}
+
+/// The binary with the test key and no inherited key.
+fn wg(key: Option<&str>) -> Command {
+    let mut c = Command::new(bin());
+    c.env_remove("WAVEGATE_KEY");
+    if let Some(k) = key {
+        c.env("WAVEGATE_KEY", k);
+    }
+    c.stdin(Stdio::null());
+    c
+}
+
+fn run(cmd: &mut Command) -> Output {
+    cmd.output().expect("the wavegate binary runs")
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {}", text(o)))
+}
+
+/// A fresh small gallery: s35, s37, s38, s39 with images 1-3 each, cropped mode.
+fn small_gallery(dir: &Path) -> PathBuf {
+    let g = dir.join("g");
+    let o = run(wg(Some(KEY))
+        .args(["enroll", "--cropped", "--gallery"])
+        .arg(&g)
+        .arg("--from-dir")
+        .arg(data()));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    g
+}
+
+fn check(g: &Path, key: &str) -> Output {
+    run(wg(Some(key)).args(["gallery", "check", "--gallery"]).arg(g))
+}
+
+fn staff_ids(g: &Path) -> Vec<String> {
+    let o = run(wg(Some(KEY))
+        .args(["--json", "gallery", "list", "--gallery"])
+        .arg(g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    json(&o)["staff"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["staff_id"].as_str().unwrap().to_string())
+        .collect()
+}
+
+fn verify(g: &Path, key: &str, claim: &str, image: &Path, audit: &Path) -> Output {
+    run(wg(Some(key))
+        .args(["--json", "verify", "--gallery"])
+        .arg(g)
+        .args(["--claim", claim, "--audit"])
+        .arg(audit)
+        .arg(image))
+}
+
+/// Every file under `dir`, relative path → bytes.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn enrol_verify_identify_and_audit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    assert_eq!(staff_ids(&g), ["s35", "s37", "s38", "s39"]);
+    let o = check(&g, KEY);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+
+    // An enrolled image of the claimed person is accepted, with the whole crop as the face.
+    let audit = tmp.path().join("audit.log");
+    let img = data().join("s37/2.pgm");
+    let o = verify(&g, KEY, "s37", &img, &audit);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["decision"], "accepted");
+    assert_eq!(v["claim"], "s37");
+    assert!(v["score"].as_f64().unwrap() >= v["threshold"].as_f64().unwrap());
+    assert_eq!(v["face"]["width"], 92);
+    assert_eq!(v["face"]["height"], 112);
+
+    // Claiming someone not enrolled is a rejection with a reason, not an error.
+    let o = verify(&g, KEY, "nobody", &img, &audit);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["decision"], "rejected");
+    assert!(
+        v["reason"].as_str().unwrap().contains("not enrolled"),
+        "{v}"
+    );
+    assert!(v["score"].is_null());
+
+    // Identify finds the enrolled person first.
+    let o = run(wg(Some(KEY))
+        .args(["--json", "identify", "--gallery"])
+        .arg(&g)
+        .arg("--audit")
+        .arg(&audit)
+        .arg(data().join("s38/1.pgm")));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["decision"], "identified");
+    assert_eq!(v["candidates"][0]["staff_id"], "s38");
+    assert_eq!(v["candidates"][0]["name"], "s38");
+
+    // One audit line per decision, with the image hash and the gallery version.
+    let log = std::fs::read_to_string(&audit).unwrap();
+    let lines: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3, "{log}");
+    let want = hex::encode(Sha256::digest(std::fs::read(&img).unwrap()));
+    assert_eq!(lines[0]["image_sha256"], want.as_str());
+    assert_eq!(lines[0]["command"], "verify");
+    assert_eq!(lines[0]["decision"], "accepted");
+    assert_eq!(lines[1]["decision"], "rejected");
+    assert_eq!(lines[2]["command"], "identify");
+    assert_eq!(lines[2]["gallery_version"], 1);
+    assert!(lines[0]["time"].as_str().unwrap().ends_with('Z'));
+
+    // Show reports the thresholds; too few impostor scores here, so the default is used and said.
+    let o = run(wg(Some(KEY))
+        .args(["--json", "gallery", "show", "s35", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["staff"]["images"].as_array().unwrap().len(), 3);
+    assert_eq!(v["thresholds"]["source"], "conservative-default");
+    assert!(
+        v["thresholds"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("needed")
+    );
+
+    // Re-enrolling the same image is skipped, nothing changes, exit 1.
+    let o = run(wg(Some(KEY))
+        .args(["--json", "enroll", "--gallery"])
+        .arg(&g)
+        .args(["--id", "s35"])
+        .arg(data().join("s35/1.pgm")));
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert_eq!(json(&o)["changed"], false);
+
+    // Remove and refit make new versions; the gallery stays valid.
+    let o = run(wg(Some(KEY))
+        .args(["gallery", "remove", "s39", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(staff_ids(&g), ["s35", "s37", "s38"]);
+    let o = run(wg(Some(KEY))
+        .args(["gallery", "refit", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let o = run(wg(Some(KEY))
+        .args(["--json", "gallery", "check", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(json(&o)["gallery_version"], 3);
+}
+
+#[test]
+fn bad_input_is_exit_2_one_line_and_changes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let before = snapshot(&g);
+    let audit = tmp.path().join("audit.log");
+    let good = data().join("s35/1.pgm");
+
+    let bad_dir = tmp.path().join("bad");
+    std::fs::create_dir(&bad_dir).unwrap();
+    let full = std::fs::read(&good).unwrap();
+    let truncated = bad_dir.join("truncated.pgm");
+    std::fs::write(&truncated, &full[..full.len() / 2]).unwrap();
+    let text_file = bad_dir.join("notes.pgm");
+    std::fs::write(&text_file, b"this is not an image at all").unwrap();
+    let huge = bad_dir.join("huge.pgm");
+    std::fs::write(&huge, b"P5\n100000 100000\n255\n\0\0\0\0").unwrap();
+    let empty = bad_dir.join("empty.png");
+    std::fs::write(&empty, b"").unwrap();
+    let missing = bad_dir.join("missing.pgm");
+
+    let gs = g.to_str().unwrap();
+    let au = audit.to_str().unwrap();
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let (tr, tf, hu, em, mi, go) = (
+        p(&truncated),
+        p(&text_file),
+        p(&huge),
+        p(&empty),
+        p(&missing),
+        p(&good),
+    );
+    let s38 = p(&data().join("s38/1.pgm"));
+    let verify_args = |claim: &str, img: &str| -> Vec<String> {
+        [
+            "verify",
+            "--gallery",
+            gs,
+            "--audit",
+            au,
+            "--claim",
+            claim,
+            img,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let cases: Vec<(&str, Vec<String>, &str)> = vec![
+        ("truncated", verify_args("s35", &tr), "truncated.pgm"),
+        (
+            "wrong format",
+            verify_args("s35", &tf),
+            "unsupported image format",
+        ),
+        ("huge", verify_args("s35", &hu), "over the limit"),
+        ("missing image", verify_args("s35", &mi), "missing.pgm"),
+        ("bad claim", verify_args("../etc", &go), "invalid staff id"),
+        (
+            "empty",
+            ["identify", "--gallery", gs, "--audit", au, em.as_str()]
+                .map(String::from)
+                .to_vec(),
+            "empty",
+        ),
+        (
+            "bad enrol id",
+            ["enroll", "--gallery", gs, "--id", "a/b", go.as_str()]
+                .map(String::from)
+                .to_vec(),
+            "invalid staff id",
+        ),
+        (
+            "bad enrol image",
+            [
+                "enroll",
+                "--gallery",
+                gs,
+                "--id",
+                "newbie",
+                s38.as_str(),
+                tr.as_str(),
+            ]
+            .map(String::from)
+            .to_vec(),
+            "truncated.pgm",
+        ),
+        (
+            "bad fmr",
+            [
+                "enroll",
+                "--gallery",
+                gs,
+                "--id",
+                "newbie",
+                "--fmr",
+                "2",
+                s38.as_str(),
+            ]
+            .map(String::from)
+            .to_vec(),
+            "fmr",
+        ),
+        (
+            "remove unknown",
+            ["gallery", "remove", "ghost", "--gallery", gs]
+                .map(String::from)
+                .to_vec(),
+            "not enrolled",
+        ),
+        (
+            "show unknown",
+            ["gallery", "show", "ghost", "--gallery", gs]
+                .map(String::from)
+                .to_vec(),
+            "not enrolled",
+        ),
+    ];
+    for (what, args, needle) in cases {
+        let o = run(wg(Some(KEY)).args(&args));
+        assert_eq!(code(&o), 2, "{what}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{what}: not one line: {err}"
+        );
+        assert!(err.starts_with("wavegate: error: "), "{what}: {err}");
+        assert!(err.contains(needle), "{what}: expected {needle:?} in {err}");
+    }
+    // Errors with --json are a JSON object on stdout.
+    let o = run(wg(Some(KEY))
+        .args(["--json", "verify", "--gallery"])
+        .arg(&g)
+        .args(["--claim", "s35"])
+        .arg(&truncated));
+    assert_eq!(code(&o), 2);
+    assert!(
+        json(&o)["error"]
+            .as_str()
+            .unwrap()
+            .contains("truncated.pgm")
+    );
+
+    // Missing gallery, missing key, wrong key.
+    let o = verify(&tmp.path().join("nope"), KEY, "s35", &good, &audit);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        json(&o)["error"]
+            .as_str()
+            .unwrap()
+            .contains("does not exist")
+    );
+    let o = run(wg(None)
+        .args(["verify", "--gallery"])
+        .arg(&g)
+        .args(["--claim", "s35"])
+        .arg(&good));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("WAVEGATE_KEY"),
+        "{}",
+        text(&o)
+    );
+    let o = verify(&g, "some-other-key-entirely", "s35", &good, &audit);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        json(&o)["error"]
+            .as_str()
+            .unwrap()
+            .contains("integrity tag does not match")
+    );
+
+    assert_eq!(snapshot(&g), before, "the gallery changed");
+    assert!(!audit.exists(), "errors are not decisions: nothing audited");
+}
+
+#[test]
+fn a_flipped_byte_anywhere_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let audit = tmp.path().join("audit.log");
+    let good = data().join("s35/1.pgm");
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let files: Vec<PathBuf> = snapshot(&g)
+        .into_iter()
+        .map(|(p, _)| p)
+        .filter(|p| p.starts_with("versions") || p == Path::new("CURRENT"))
+        .collect();
+    assert!(files.len() >= 9, "{files:?}");
+    let mut refused = 0;
+    for rel in &files {
+        let path = g.join(rel);
+        let orig = std::fs::read(&path).unwrap();
+        for _ in 0..2 {
+            let mut bytes = orig.clone();
+            let i = rng.random_range(0..bytes.len());
+            bytes[i] ^= 1 << rng.random_range(0..8);
+            std::fs::write(&path, &bytes).unwrap();
+            let v = verify(&g, KEY, "s35", &good, &audit);
+            let c = check(&g, KEY);
+            assert_eq!(code(&v), 2, "{}: byte {i}: {}", rel.display(), text(&v));
+            assert_eq!(code(&c), 2, "{}: byte {i}: {}", rel.display(), text(&c));
+            refused += 1;
+        }
+        std::fs::write(&path, &orig).unwrap();
+    }
+    let c = check(&g, KEY);
+    assert_eq!(code(&c), 0, "restored: {}", text(&c));
+    println!(
+        "{refused} flipped bytes in {} files, all refused",
+        files.len()
+    );
+}
+
+/// Alternately enrols and removes one person, killing the command with SIGKILL at a random
+/// moment; after every kill the gallery checks and holds the old or the new staff list.
+fn kill_enrolments(rounds: usize, seed: u64) {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let extra: Vec<PathBuf> = ["s21_1", "s24_5", "s28_7"]
+        .iter()
+        .map(|p| probes().join(format!("{p}.pgm")))
+        .collect();
+    let enrol_cmd = || {
+        let mut c = wg(Some(KEY));
+        c.args(["enroll", "--gallery"])
+            .arg(&g)
+            .args(["--id", "extra"])
+            .args(&extra);
+        c.stdout(Stdio::null()).stderr(Stdio::null());
+        c
+    };
+    let remove_cmd = || {
+        let mut c = wg(Some(KEY));
+        c.args(["gallery", "remove", "extra", "--gallery"]).arg(&g);
+        c.stdout(Stdio::null()).stderr(Stdio::null());
+        c
+    };
+    // Time one uncontended change to spread the kills over its whole length.
+    let t0 = Instant::now();
+    assert!(enrol_cmd().status().unwrap().success());
+    let span = t0.elapsed().as_micros() as u64;
+    assert!(remove_cmd().status().unwrap().success());
+
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let base: Vec<String> = staff_ids(&g);
+    let mut with_extra = base.clone();
+    with_extra.push("extra".into());
+    with_extra.sort();
+    let (mut old, mut new, mut killed) = (0, 0, 0);
+    for round in 0..rounds {
+        let before = staff_ids(&g);
+        let adding = before == base;
+        let mut child = if adding { enrol_cmd() } else { remove_cmd() }
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_micros(rng.random_range(0..span * 6 / 5)));
+        if child.try_wait().unwrap().is_none() {
+            killed += 1;
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        let c = check(&g, KEY);
+        assert_eq!(
+            code(&c),
+            0,
+            "round {round}: gallery broken after kill: {}",
+            text(&c)
+        );
+        let after = staff_ids(&g);
+        assert!(
+            after == base || after == with_extra,
+            "round {round}: {after:?}"
+        );
+        if after == before {
+            old += 1;
+        } else {
+            new += 1;
+        }
+    }
+    println!(
+        "{rounds} rounds: {killed} killed while running; {old} left the old gallery, {new} the new one; all checked"
+    );
+    assert!(killed > 0, "no kill landed inside a change");
+}
+
+#[test]
+fn killed_changes_leave_the_old_or_the_new_gallery() {
+    kill_enrolments(30, 1);
+}
+
+#[test]
+#[ignore = "long: 200 random kills (run with --ignored for the note)"]
+fn killed_changes_leave_the_old_or_the_new_gallery_200() {
+    kill_enrolments(200, 2);
+}
+
+#[test]
+fn concurrent_enrolments_all_arrive() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let people = [
+        ("p21", "s21_1"),
+        ("p24", "s24_5"),
+        ("p28", "s28_7"),
+        ("p33", "s33_2"),
+    ];
+    let children: Vec<_> = people
+        .iter()
+        .map(|(id, img)| {
+            wg(Some(KEY))
+                .args(["enroll", "--gallery"])
+                .arg(&g)
+                .args(["--id", id])
+                .arg(probes().join(format!("{img}.pgm")))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for c in children {
+        let o = c.wait_with_output().unwrap();
+        assert_eq!(code(&o), 0, "{}", text(&o));
+    }
+    let ids = staff_ids(&g);
+    for (id, _) in people {
+        assert!(ids.iter().any(|i| i == id), "{id} lost: {ids:?}");
+    }
+    assert_eq!(ids.len(), 8);
+    let o = run(wg(Some(KEY))
+        .args(["--json", "gallery", "check", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(json(&o)["gallery_version"], 5, "one version per enrolment");
+}
+
+fn demo_gallery() -> Option<PathBuf> {
+    let g = repo().join("gallery");
+    if g.join("CURRENT").exists() {
+        Some(g)
+    } else {
+        println!("skipped: the demo gallery {} is not built", g.display());
+        None
+    }
+}
+
+#[test]
+fn demo_gallery_verifies_and_decides() {
+    let Some(g) = demo_gallery() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let audit = tmp.path().join("audit.log");
+    let o = check(&g, DEMO_KEY);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let o = verify(&g, DEMO_KEY, "s7", &probes().join("s7_8.pgm"), &audit);
+    assert_eq!(code(&o), 0, "genuine probe: {}", text(&o));
+    let o = verify(&g, DEMO_KEY, "s7", &probes().join("s21_1.pgm"), &audit);
+    assert_eq!(code(&o), 1, "impostor probe: {}", text(&o));
+    assert_eq!(json(&o)["decision"], "rejected");
+    // Without a key, the error names the variable and the demo hint.
+    let o = run(wg(None)
+        .args(["verify", "--gallery"])
+        .arg(&g)
+        .args(["--claim", "s7", "--audit"])
+        .arg(&audit)
+        .arg(probes().join("s7_8.pgm")));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("WAVEGATE_KEY=demo-key-not-secret"),
+        "{}",
+        text(&o)
+    );
+}
+
+fn att_dir() -> Option<PathBuf> {
+    [
+        repo().join("../shared/data/att_faces"),
+        PathBuf::from("/work/shared/data/att_faces"),
+    ]
+    .into_iter()
+    .find(|d| d.join("s1/1.pgm").exists())
+}
+
+/// For the note: FMR and FNMR of the demo gallery at its stored threshold, on every AT&T image
+/// it was not enrolled with (s1-s20 images 6-10 as genuine and as impostor claims of the
+/// other 19 staff; all of s21-s40 as impostor claims of every staff), and the demo probes.
+#[test]
+#[ignore = "measurement for the note (needs the AT&T data and the demo gallery)"]
+fn demo_gallery_accuracy() {
+    use wavegate::face::{FacePipeline, PipelineOptions, features};
+    use wavegate::gallery::{Checkpoint, Gallery, integrity::Key};
+    let (Some(g), Some(att)) = (demo_gallery(), att_dir()) else {
+        println!("skipped: needs the demo gallery and the AT&T faces");
+        return;
+    };
+    let key = Key::from_bytes(DEMO_KEY.as_bytes()).unwrap();
+    let gallery = Gallery::open(&g, &key).unwrap();
+    let t = gallery.threshold();
+    let model = gallery.model().unwrap().clone();
+    let index = gallery.index().clone();
+    let mut pipe = FacePipeline::new(PipelineOptions::default()).unwrap();
+    let mut scores = |s: usize, i: usize| -> Vec<(String, f32)> {
+        let grey =
+            wavegate::imageio::read_grey(att.join(format!("s{s}/{i}.pgm")), &Default::default())
+                .unwrap();
+        let face = pipe
+            .normalise(&grey, gallery.acquisition().into())
+            .unwrap()
+            .unwrap();
+        let p = model.project(&features(&face)).unwrap();
+        index
+            .staff()
+            .iter()
+            .map(|id| id.to_string())
+            .zip(index.scores_per_staff(&p).unwrap())
+            .collect()
+    };
+    let (mut genuine, mut known_imp, mut unknown_imp) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut rank1_ok, mut open_ok, mut unknown_rejected) = (0, 0, 0);
+    for s in 1..=20 {
+        for i in 6..=10 {
+            let sc = scores(s, i);
+            let best = sc
+                .iter()
+                .cloned()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            if best.0 == format!("s{s}") {
+                rank1_ok += 1;
+                if best.1 >= t {
+                    open_ok += 1;
+                }
+            }
+            for (id, v) in sc {
+                if id == format!("s{s}") {
+                    genuine.push(v)
+                } else {
+                    known_imp.push(v)
+                }
+            }
+        }
+    }
+    for s in 21..=40 {
+        for i in 1..=10 {
+            let sc = scores(s, i);
+            if sc.iter().all(|x| x.1 < t) {
+                unknown_rejected += 1;
+            }
+            unknown_imp.extend(sc.into_iter().map(|x| x.1));
+        }
+    }
+    let rate = |v: &[f32], accept: bool| {
+        v.iter().filter(|&&x| (x >= t) == accept).count() as f64 / v.len() as f64
+    };
+    println!(
+        "threshold {t:.4} ({:?}, target FMR {})",
+        gallery.thresholds().source,
+        gallery.thresholds().target_fmr
+    );
+    println!(
+        "FNMR {:.4} ({} genuine claims)",
+        rate(&genuine, false),
+        genuine.len()
+    );
+    println!(
+        "FMR staff-vs-staff {:.5} ({} claims); non-staff {:.5} ({} claims)",
+        rate(&known_imp, true),
+        known_imp.len(),
+        rate(&unknown_imp, true),
+        unknown_imp.len()
+    );
+    println!(
+        "identify: rank-1 {rank1_ok}/100 staff probes, identified correctly above threshold {open_ok}/100; non-staff unknown {unknown_rejected}/200"
+    );
+    let mut cp = Checkpoint::new(gallery, PipelineOptions::default()).unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(probes())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pgm"))
+        .collect();
+    names.sort();
+    for p in names {
+        let stem = p.file_stem().unwrap().to_str().unwrap().to_string();
+        let subject = stem.split('_').next().unwrap().to_string();
+        let grey = wavegate::imageio::read_grey(&p, &Default::default()).unwrap();
+        let claim = if subject[1..].parse::<u32>().unwrap() <= 20 {
+            subject.clone()
+        } else {
+            "s7".into()
+        };
+        let v = cp.verify(&grey, &claim.parse().unwrap()).unwrap();
+        println!(
+            "probe {stem:7} claim {claim:4}: {:?} score {:.4}",
+            v.decision,
+            v.score.unwrap_or(f32::NAN)
+        );
+    }
+}
