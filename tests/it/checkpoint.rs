@@ -718,3 +718,87 @@ fn demo_gallery_accuracy() {
         );
     }
 }
+
+/// A frame-mode gallery detects the face: the box is inside the frame, a blank frame is a
+/// failure to enrol (reported, counted, skipped) and a rejection at verify, never an error.
+#[test]
+fn frame_mode_detects_faces_and_reports_no_face() {
+    let yale = repo().join("tests/data/faces/yale");
+    if !yale.join("subject02.normal.png").exists() {
+        println!("skipped: {} is absent", yale.display());
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let g = tmp.path().join("g");
+    let blank = tmp.path().join("blank.pgm");
+    let mut pgm = b"P5\n320 243\n255\n".to_vec();
+    pgm.extend(std::iter::repeat_n(128u8, 320 * 243));
+    std::fs::write(&blank, &pgm).unwrap();
+    let o = run(wg(Some(KEY))
+        .args(["--json", "enroll", "--gallery"])
+        .arg(&g)
+        .args(["--id", "y02", "--name", "Subject Two", "--role", "guard"])
+        .arg(yale.join("subject02.normal.png"))
+        .arg(&blank));
+    assert_eq!(code(&o), 2, "one image cannot fit a model: {}", text(&o));
+    assert!(
+        json(&o)["error"]
+            .as_str()
+            .unwrap()
+            .contains("at least 2 enrolled images")
+    );
+    assert!(!g.join("CURRENT").exists(), "nothing stored");
+    let o = run(wg(Some(KEY))
+        .args(["--json", "enroll", "--gallery"])
+        .arg(&g)
+        .args(["--id", "y05"])
+        .arg(&blank));
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["failures_to_enrol"], 1);
+    assert_eq!(v["changed"], false);
+    assert!(
+        v["skipped"][0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no usable face")
+    );
+    let o = run(wg(Some(KEY))
+        .args(["--json", "enroll", "--gallery"])
+        .arg(&g)
+        .args(["--id", "y02"])
+        .arg(yale.join("subject02.normal.png"))
+        .arg(yale.join("subject05.leftlight.png")));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(
+        json(&o)["model"]["projection"],
+        "pca",
+        "one person: LDA falls back to PCA"
+    );
+    let audit = tmp.path().join("audit.log");
+    let o = verify(&g, KEY, "y02", &yale.join("subject02.normal.png"), &audit);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v = json(&o);
+    let (x, w) = (
+        v["face"]["x"].as_u64().unwrap(),
+        v["face"]["width"].as_u64().unwrap(),
+    );
+    assert!(w > 40 && w < 320 && x + w <= 320, "face box {v}");
+    let o = verify(&g, KEY, "y02", &blank, &audit);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let v = json(&o);
+    assert_eq!(v["decision"], "rejected");
+    assert!(
+        v["reason"].as_str().unwrap().contains("no usable face"),
+        "{v}"
+    );
+    assert!(v["face"].is_null());
+    // The mode is fixed at creation.
+    let o = run(wg(Some(KEY))
+        .args(["enroll", "--cropped", "--gallery"])
+        .arg(&g)
+        .args(["--id", "y09"])
+        .arg(data().join("s35/1.pgm")));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("frame mode"));
+}
