@@ -131,27 +131,59 @@ pub struct TagRecord {
 /// The algorithm name stored in [`TagRecord::algorithm`].
 pub const ALGORITHM: &str = "HMAC-SHA256";
 
-/// The raw tag over `files` (relative path → content): HMAC-SHA256 of a domain prefix followed,
-/// for each file in path order, by the path, a NUL, the length as u64 little-endian and the
-/// SHA-256 of the content.
-pub fn compute_tag(key: &Key, files: &BTreeMap<String, Vec<u8>>) -> [u8; 32] {
+/// Length and SHA-256 of one stored file: what the tag binds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FileDigest {
+    /// Length in bytes.
+    pub len: u64,
+    /// SHA-256 of the content.
+    pub sha256: [u8; 32],
+}
+
+impl FileDigest {
+    /// The digest of some bytes.
+    pub fn of(bytes: &[u8]) -> Self {
+        FileDigest {
+            len: bytes.len() as u64,
+            sha256: Sha256::digest(bytes).into(),
+        }
+    }
+
+    /// The SHA-256 as lower-case hex.
+    pub fn hex(&self) -> String {
+        hex::encode(self.sha256)
+    }
+}
+
+/// The digest of every file (each file is hashed once, for the tag and the manifest check).
+pub fn digests(files: &BTreeMap<String, Vec<u8>>) -> BTreeMap<String, FileDigest> {
+    files
+        .iter()
+        .map(|(p, c)| (p.clone(), FileDigest::of(c)))
+        .collect()
+}
+
+/// The raw tag over files given by their digests (relative path → digest): HMAC-SHA256 of a
+/// domain prefix followed, for each file in path order, by the path, a NUL, the length as
+/// u64 little-endian and the SHA-256 of the content.
+pub fn compute_tag(key: &Key, files: &BTreeMap<String, FileDigest>) -> [u8; 32] {
     mac_over(key, files).finalize().into_bytes().into()
 }
 
-fn mac_over(key: &Key, files: &BTreeMap<String, Vec<u8>>) -> HmacSha256 {
+fn mac_over(key: &Key, files: &BTreeMap<String, FileDigest>) -> HmacSha256 {
     let mut mac = key.mac();
     mac.update(TAG_DOMAIN);
-    for (path, content) in files {
+    for (path, d) in files {
         mac.update(path.as_bytes());
         mac.update(&[0]);
-        mac.update(&(content.len() as u64).to_le_bytes());
-        mac.update(&Sha256::digest(content));
+        mac.update(&d.len.to_le_bytes());
+        mac.update(&d.sha256);
     }
     mac
 }
 
-/// Signs `files`: the record to store beside them.
-pub fn sign(key: &Key, files: &BTreeMap<String, Vec<u8>>) -> TagRecord {
+/// Signs the files with these digests: the record to store beside them.
+pub fn sign(key: &Key, files: &BTreeMap<String, FileDigest>) -> TagRecord {
     TagRecord {
         algorithm: ALGORITHM.to_string(),
         key_id: key.key_id(),
@@ -200,7 +232,7 @@ impl std::fmt::Display for TagMismatch {
 /// Checks `record` against `files` in constant time; `Err` says why it does not match.
 pub fn check(
     key: &Key,
-    files: &BTreeMap<String, Vec<u8>>,
+    files: &BTreeMap<String, FileDigest>,
     record: &TagRecord,
 ) -> std::result::Result<(), TagMismatch> {
     if record.algorithm != ALGORITHM {
@@ -253,7 +285,7 @@ mod tests {
         let mut mac = HmacSha256::new_from_slice(b"demo-key-not-secret").unwrap();
         mac.update(&msg);
         let want: [u8; 32] = mac.finalize().into_bytes().into();
-        assert_eq!(compute_tag(&key, &files()), want);
+        assert_eq!(compute_tag(&key, &digests(&files())), want);
     }
 
     /// RFC 4231 test case 2 checks that the HMAC itself is the standard one.
@@ -270,7 +302,9 @@ mod tests {
     #[test]
     fn any_change_is_detected() {
         let key = Key::from_bytes(b"demo-key-not-secret").unwrap();
-        let rec = sign(&key, &files());
+        let rec = sign(&key, &digests(&files()));
+        let check =
+            |k: &Key, f: &BTreeMap<String, Vec<u8>>, r: &TagRecord| check(k, &digests(f), r);
         assert_eq!(check(&key, &files(), &rec), Ok(()));
 
         let mut f = files();

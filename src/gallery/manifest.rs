@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::gallery::integrity::sha256_hex;
+use crate::gallery::integrity::FileDigest;
 
 /// Value of [`Manifest::format`].
 pub const FORMAT: &str = "wavegate-gallery";
@@ -172,15 +172,15 @@ impl Manifest {
         v
     }
 
-    /// Checks that `files` (the version's other files) are exactly the ones listed, with
+    /// Checks that `files` (the digests of the version's files) are exactly the ones listed, with
     /// matching hashes; returns one message per problem.
-    pub fn check_files(&self, files: &BTreeMap<String, Vec<u8>>) -> Vec<String> {
+    pub fn check_files(&self, files: &BTreeMap<String, FileDigest>) -> Vec<String> {
         let mut problems = Vec::new();
         for (name, want) in &self.files {
             match files.get(name) {
                 None => problems.push(format!("{name}: listed in the manifest but missing")),
-                Some(bytes) => {
-                    let got = sha256_hex(bytes);
+                Some(digest) => {
+                    let got = digest.hex();
                     if &got != want {
                         problems.push(format!("{name}: SHA-256 is {got}, manifest says {want}"));
                     }

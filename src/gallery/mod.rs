@@ -111,7 +111,7 @@ impl Gallery {
                 ),
             ));
         }
-        let problems = manifest.check_files(&snap.files);
+        let problems = manifest.check_files(&snap.digests);
         if let Some(first) = problems.first() {
             return Err(Error::Corrupt {
                 path: vdir.clone(),

@@ -21,7 +21,7 @@ use std::io::{ErrorKind, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::gallery::integrity::{self, Key, TagRecord};
+use crate::gallery::integrity::{self, FileDigest, Key, TagRecord};
 
 /// Name of the pointer file.
 pub const CURRENT_FILE: &str = "CURRENT";
@@ -51,6 +51,8 @@ pub struct Snapshot {
     pub version: u64,
     /// Every file of the version except `TAG`.
     pub files: BTreeMap<String, Vec<u8>>,
+    /// Length and SHA-256 of every file in `files` (each hashed once).
+    pub digests: BTreeMap<String, FileDigest>,
     /// The parsed `TAG` file, if it exists and parses.
     pub tag: Option<TagRecord>,
 }
@@ -69,7 +71,7 @@ impl Snapshot {
     pub fn tag_status(&self, key: &Key) -> TagStatus {
         match &self.tag {
             None => TagStatus::Invalid("integrity tag does not match: TAG file is missing".into()),
-            Some(rec) => match integrity::check(key, &self.files, rec) {
+            Some(rec) => match integrity::check(key, &self.digests, rec) {
                 Ok(()) => TagStatus::Valid,
                 Err(why) => TagStatus::Invalid(why.to_string()),
             },
@@ -191,9 +193,11 @@ impl Store {
                 tag: String::new(),
             })
         });
+        let digests = integrity::digests(&files);
         Ok(Snapshot {
             version,
             files,
+            digests,
             tag,
         })
     }
@@ -358,7 +362,7 @@ impl WriteGuard<'_> {
             }
             write_synced(&path, bytes)?;
         }
-        let tag = integrity::sign(key, files);
+        let tag = integrity::sign(key, &integrity::digests(files));
         let tag_bytes = serde_json::to_vec_pretty(&tag)
             .map_err(|e| Error::Invalid(format!("internal: cannot serialise tag: {e}")))?;
         write_synced(&staging.join(TAG_FILE), &tag_bytes)?;
