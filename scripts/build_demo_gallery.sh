@@ -4,6 +4,7 @@
 # WAVEGATE_KEY=demo-key-not-secret (demo only: anyone can re-sign this gallery).
 #
 # Usage: scripts/build_demo_gallery.sh [ATT_FACES_DIR]
+# (WAVEGATE_BIN=path/to/wavegate uses that binary instead of building the release one.)
 set -eu
 cd "$(dirname "$0")/.."
 att=${1:-}
@@ -25,9 +26,13 @@ for s in $(seq 1 20); do
     done
 done
 rm -rf gallery/versions gallery/CURRENT gallery/LOCK gallery/audit.log
-cargo build --release --quiet
-WAVEGATE_KEY=demo-key-not-secret ./target/release/wavegate enroll --cropped \
+bin=${WAVEGATE_BIN:-}
+if [ -z "$bin" ]; then
+    cargo build --release --quiet
+    bin=./target/release/wavegate
+fi
+WAVEGATE_KEY=demo-key-not-secret "$bin" enroll --cropped \
     --gallery gallery --from-dir "$tmp" --fmr 1e-3 \
     --key-hint "the bundled demo gallery is signed with WAVEGATE_KEY=demo-key-not-secret (demo only, not a secret)"
 rm -f gallery/LOCK
-WAVEGATE_KEY=demo-key-not-secret ./target/release/wavegate gallery check --gallery gallery
+WAVEGATE_KEY=demo-key-not-secret "$bin" gallery check --gallery gallery

@@ -7,7 +7,10 @@
 //! `(i + p) mod k`, `k = min(5, most images of one person)`, at least 2); for each fold the
 //! model is refitted on the other folds and each held-out image is scored against every
 //! person's training templates (best template per person). Its own person gives a genuine
-//! score, everybody else an impostor score.
+//! score, everybody else an impostor score. Those impostors were fitted on (in other
+//! images), unlike the non-staff a checkpoint meets, who score higher: so a second pass
+//! holds whole people out (person `p` in fold `p mod min(5, people)`) and scores their
+//! images against the fitted people. The threshold is set on both kinds together.
 //!
 //! A false-match rate of `f` can only be estimated honestly from at least `ceil(1 / f)`
 //! impostor scores. With fewer, the threshold is the documented conservative default
@@ -55,8 +58,11 @@ pub fn gallery_subspace_options() -> SubspaceOptions {
 pub struct CrossValidatedScores {
     /// Held-out image against its own person's training templates.
     pub genuine: Vec<f32>,
-    /// Held-out image against another person's training templates.
+    /// Held-out image against another person's training templates (both enrolled).
     pub impostor: Vec<f32>,
+    /// Image of a person held out of the fit entirely, against the fitted people's
+    /// templates: the non-staff impostor a checkpoint really meets.
+    pub impostor_unenrolled: Vec<f32>,
     /// Folds that were fitted (folds with fewer than two training images are skipped).
     pub folds: usize,
 }
@@ -120,6 +126,36 @@ pub fn cross_validated_scores(
         }
         scores.folds += 1;
     }
+    // Second pass: hold whole people out, so that some impostors were never fitted on.
+    let kp = ids.len().min(MAX_FOLDS);
+    for fold in 0..kp {
+        let train: Vec<usize> = (0..features.len())
+            .filter(|&s| people[s] % kp != fold)
+            .collect();
+        let test: Vec<usize> = (0..features.len())
+            .filter(|&s| people[s] % kp == fold)
+            .collect();
+        if train.len() < 2 || test.is_empty() || kp < 2 {
+            continue;
+        }
+        let train_x: Vec<Vec<f32>> = train.iter().map(|&s| features[s].clone()).collect();
+        let train_y: Vec<usize> = train.iter().map(|&s| people[s]).collect();
+        let model = SubspaceModel::fit(&train_x, &train_y, options)?;
+        let mut templates = Vec::with_capacity(train.len());
+        for (&s, x) in train.iter().zip(&train_x) {
+            templates.push(Template {
+                staff_id: ids[people[s]].clone(),
+                vector: model.project(x)?,
+            });
+        }
+        let index = MatcherIndex::build(templates)?;
+        for &s in &test {
+            let probe = model.project(&features[s])?;
+            scores
+                .impostor_unenrolled
+                .extend(index.scores_per_staff(&probe)?);
+        }
+    }
     Ok(scores)
 }
 
@@ -161,12 +197,19 @@ pub fn conservative_default(max_impostor: Option<f32>) -> f32 {
     }
 }
 
-/// Chooses the threshold for `target_fmr` from cross-validated scores and records how.
+/// Chooses the threshold for `target_fmr` from cross-validated scores (both kinds of
+/// impostor scores together) and records how.
 pub fn choose_threshold(scores: &CrossValidatedScores, target_fmr: f64) -> Thresholds {
     let needed = impostor_scores_needed(target_fmr);
-    let max_impostor = scores.impostor.iter().copied().reduce(f32::max);
-    let (threshold, source, reason) = match threshold_for_fmr(&scores.impostor, target_fmr) {
-        Some(t) if scores.impostor.len() >= needed => (t, ThresholdSource::Calibrated, None),
+    let impostor: Vec<f32> = scores
+        .impostor
+        .iter()
+        .chain(&scores.impostor_unenrolled)
+        .copied()
+        .collect();
+    let max_impostor = impostor.iter().copied().reduce(f32::max);
+    let (threshold, source, reason) = match threshold_for_fmr(&impostor, target_fmr) {
+        Some(t) if impostor.len() >= needed => (t, ThresholdSource::Calibrated, None),
         _ => (
             conservative_default(max_impostor),
             ThresholdSource::ConservativeDefault,
@@ -175,7 +218,7 @@ pub fn choose_threshold(scores: &CrossValidatedScores, target_fmr: f64) -> Thres
                  {target_fmr}: using the conservative default (highest impostor score + \
                  {DEFAULT_THRESHOLD_MARGIN}, within [{DEFAULT_THRESHOLD_FLOOR}, \
                  {DEFAULT_THRESHOLD_CAP}]; {DEFAULT_THRESHOLD_NO_IMPOSTORS} with no impostor scores)",
-                scores.impostor.len()
+                impostor.len()
             )),
         ),
     };
@@ -186,17 +229,19 @@ pub fn choose_threshold(scores: &CrossValidatedScores, target_fmr: f64) -> Thres
         source,
         reason,
         method: format!(
-            "{}-fold cross-validation over enrolled images (image i of person p in fold (i+p) mod k)",
+            "{}-fold cross-validation over enrolled images (image i of person p in fold (i+p) mod k), \
+             plus people held out of the fit (person p in fold p mod min(5, people))",
             scores.folds
         ),
         folds: scores.folds,
-        impostor_scores: scores.impostor.len(),
+        impostor_scores: impostor.len(),
+        impostor_scores_unenrolled: scores.impostor_unenrolled.len(),
         genuine_scores: scores.genuine.len(),
         impostor_scores_needed: needed,
         max_impostor_score: max_impostor,
         measured_fmr: rate(
-            scores.impostor.iter().filter(|&&s| s >= threshold).count(),
-            scores.impostor.len(),
+            impostor.iter().filter(|&&s| s >= threshold).count(),
+            impostor.len(),
         ),
         measured_fnmr: rate(
             scores.genuine.iter().filter(|&&s| s < threshold).count(),
@@ -257,7 +302,8 @@ mod tests {
     fn too_few_impostors_use_the_conservative_default() {
         let scores = CrossValidatedScores {
             genuine: vec![0.9, 0.8, 0.95],
-            impostor: vec![0.1, 0.3, -0.2],
+            impostor: vec![0.1, 0.3],
+            impostor_unenrolled: vec![-0.2],
             folds: 3,
         };
         let t = choose_threshold(&scores, 1e-3);
@@ -277,6 +323,7 @@ mod tests {
         let scores = CrossValidatedScores {
             genuine: vec![0.9995, 0.99, 0.5],
             impostor,
+            impostor_unenrolled: Vec::new(),
             folds: 5,
         };
         let t = choose_threshold(&scores, 1e-2);

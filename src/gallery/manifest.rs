@@ -230,8 +230,10 @@ pub struct Thresholds {
     pub method: String,
     /// Number of cross-validation folds.
     pub folds: usize,
-    /// Impostor scores (held-out image against another person's templates).
+    /// Impostor scores in all (held-out image against another person's templates).
     pub impostor_scores: usize,
+    /// Of those, scores of people held out of the fit entirely (non-staff-like impostors).
+    pub impostor_scores_unenrolled: usize,
     /// Genuine scores (held-out image against its own person's other templates).
     pub genuine_scores: usize,
     /// Impostor scores needed to calibrate at the target FMR (`ceil(1 / target_fmr)`).
