@@ -1,10 +1,271 @@
-//! Command not built yet.
+//! `wavegate eval edges`: the BSDS500 boundary benchmark (ODS, OIS, AP) for detectors or for
+//! precomputed soft boundary maps.
 
+use std::io::IsTerminal;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use wavegate::edges::{Method, soft_boundaries};
+use wavegate::eval::bsds::dataset::{DatasetItem, Split, evaluate_dataset, list_split, quantize};
+use wavegate::eval::bsds::{BenchmarkOptions, BenchmarkReport};
+use wavegate::imageio::{Limits, read_grey};
+
+use super::edges::MethodArg;
+
+/// The dataset splits, as spelled on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    /// The 100 validation images.
+    Val,
+    /// The 200 test images.
+    Test,
+    /// The 200 training images.
+    Train,
+}
+
+impl From<SplitArg> for Split {
+    fn from(s: SplitArg) -> Split {
+        match s {
+            SplitArg::Val => Split::Val,
+            SplitArg::Test => Split::Test,
+            SplitArg::Train => Split::Train,
+        }
+    }
+}
+
+/// Arguments of `wavegate eval edges`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// BSDS500 folder: images/<split>/<id>.jpg and groundTruth/<split>/<id>_bnd<k>.png.
+    #[arg(long, value_name = "DIR")]
+    pub bsds: PathBuf,
 
-pub fn run(_args: Args, _json: bool) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this command is not built yet")
+    /// Which split to score.
+    #[arg(long, value_enum)]
+    pub split: SplitArg,
+
+    /// Detectors to score (repeat the flag or separate with commas). Default: all six,
+    /// unless --pb is given.
+    #[arg(long = "method", value_name = "M", value_enum, value_delimiter = ',', num_args = 1..)]
+    pub methods: Vec<MethodArg>,
+
+    /// Score precomputed soft boundary maps instead: DIR/<id>.png (8-bit, value/255), only
+    /// for the split's images present there. Reported as method "pb".
+    #[arg(long, value_name = "DIR")]
+    pub pb: Option<PathBuf>,
+
+    /// Number of thresholds in the sweep, linspace(1/(N+1), 1-1/(N+1), N).
+    #[arg(long, value_name = "N", default_value_t = 99)]
+    pub thresholds: usize,
+}
+
+/// What one evaluation scores.
+#[derive(Clone, Debug)]
+enum Source {
+    Pb(PathBuf),
+    Detector(Method),
+}
+
+impl Source {
+    fn name(&self) -> &'static str {
+        match self {
+            Source::Pb(_) => "pb",
+            Source::Detector(m) => m.name(),
+        }
+    }
+}
+
+/// One line of the output.
+#[derive(Debug, serde::Serialize)]
+struct MethodResult {
+    method: &'static str,
+    images: usize,
+    ods: Ods,
+    ois: Ois,
+    ap: f64,
+    seconds: f64,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct Ods {
+    threshold: f64,
+    recall: f64,
+    precision: f64,
+    f: f64,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct Ois {
+    recall: f64,
+    precision: f64,
+    f: f64,
+}
+
+impl MethodResult {
+    fn new(method: &'static str, r: &BenchmarkReport, seconds: f64) -> Self {
+        MethodResult {
+            method,
+            images: r.images,
+            ods: Ods {
+                threshold: r.ods.threshold,
+                recall: r.ods.recall,
+                precision: r.ods.precision,
+                f: r.ods.f,
+            },
+            ois: Ois {
+                recall: r.ois.recall,
+                precision: r.ois.precision,
+                f: r.ois.f,
+            },
+            ap: r.ap,
+            seconds,
+        }
+    }
+}
+
+/// Runs the benchmark for every requested source and prints the table or the JSON array.
+pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    let options = BenchmarkOptions {
+        thresholds: args.thresholds,
+        ..BenchmarkOptions::default()
+    };
+    options.validate()?;
+    if !args.bsds.is_dir() {
+        bail!(
+            "{}: not a directory (expected a BSDS500 folder with images/ and groundTruth/)",
+            args.bsds.display()
+        );
+    }
+    let split = Split::from(args.split);
+    let items = list_split(&args.bsds, split).with_context(|| {
+        format!(
+            "reading the {} split of {}",
+            split.name(),
+            args.bsds.display()
+        )
+    })?;
+
+    let mut sources = Vec::new();
+    if let Some(pb) = &args.pb {
+        if !pb.is_dir() {
+            bail!(
+                "{}: not a directory (expected --pb DIR with <id>.png maps)",
+                pb.display()
+            );
+        }
+        sources.push(Source::Pb(pb.clone()));
+    }
+    let methods: Vec<Method> = if args.methods.is_empty() && args.pb.is_none() {
+        Method::ALL.to_vec()
+    } else {
+        args.methods.iter().map(|&m| m.into()).collect()
+    };
+    let mut seen = Vec::new();
+    for m in methods {
+        if !seen.contains(&m) {
+            seen.push(m);
+            sources.push(Source::Detector(m));
+        }
+    }
+
+    let mut results = Vec::new();
+    for source in &sources {
+        let chosen: Vec<DatasetItem> = match source {
+            Source::Pb(dir) => items
+                .iter()
+                .filter(|i| dir.join(format!("{}.png", i.id)).is_file())
+                .cloned()
+                .collect(),
+            Source::Detector(_) => items.clone(),
+        };
+        if chosen.is_empty() {
+            bail!(
+                "no soft maps for the {} split in {}: expected <id>.png files such as {}.png",
+                split.name(),
+                match source {
+                    Source::Pb(d) => d.display().to_string(),
+                    Source::Detector(_) => String::new(),
+                },
+                items[0].id
+            );
+        }
+        let bar = progress_bar(chosen.len() as u64, source.name(), json);
+        let limits = Limits::default();
+        let start = Instant::now();
+        let report = evaluate_dataset(
+            &chosen,
+            |item| match source {
+                Source::Pb(dir) => read_grey(dir.join(format!("{}.png", item.id)), &limits),
+                Source::Detector(m) => {
+                    let grey = read_grey(&item.image, &limits)?;
+                    Ok(quantize(&soft_boundaries(*m, &grey)?))
+                }
+            },
+            &options,
+            &|_id| bar.inc(1),
+        )
+        .with_context(|| format!("scoring {}", source.name()))?;
+        let seconds = start.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        results.push(MethodResult::new(source.name(), &report, seconds));
+    }
+
+    if json {
+        println!("{}", serde_json::to_string(&results)?);
+    } else {
+        println!(
+            "BSDS500 {} boundary benchmark, {} thresholds, tolerance 0.0075 of the diagonal",
+            split.name(),
+            options.thresholds
+        );
+        println!(
+            "{:<9} {:>6}  {:>6} {:>6} {:>6} {:>6}  {:>6} {:>6} {:>6}  {:>6} {:>8}",
+            "method",
+            "images",
+            "ODS-t",
+            "ODS-R",
+            "ODS-P",
+            "ODS-F",
+            "OIS-R",
+            "OIS-P",
+            "OIS-F",
+            "AP",
+            "seconds"
+        );
+        for r in &results {
+            println!(
+                "{:<9} {:>6}  {:>6.3} {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>8.1}",
+                r.method,
+                r.images,
+                r.ods.threshold,
+                r.ods.recall,
+                r.ods.precision,
+                r.ods.f,
+                r.ois.recall,
+                r.ois.precision,
+                r.ois.f,
+                r.ap,
+                r.seconds
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar on stderr, hidden with --json or when stderr is not a terminal.
+fn progress_bar(len: u64, name: &str, json: bool) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if json || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    if let Ok(style) =
+        ProgressStyle::with_template("{prefix:>9} [{bar:40}] {pos}/{len} images {elapsed}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(name.to_string());
+    bar
 }
