@@ -139,3 +139,161 @@ fn reproduces_the_official_bench_sample() {
         }
     }
 }
+
+fn wavegate(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .args(args)
+        .output()
+        .expect("run wavegate")
+}
+
+#[test]
+fn cli_scores_pb_maps_as_json() {
+    let Some(root) = bsds_root() else { return };
+    let pb = root.join("bench_sample/pb_png");
+    let out = wavegate(&[
+        "--json",
+        "eval",
+        "edges",
+        "--bsds",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--pb",
+        pb.to_str().unwrap(),
+        "--thresholds",
+        "5",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let arr = v.as_array().unwrap();
+    assert_eq!(arr.len(), 1);
+    let r = &arr[0];
+    assert_eq!(r["method"], "pb");
+    assert_eq!(r["images"], 5);
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    assert!((f(&r["ods"]["f"]) - 0.7046).abs() < 0.005);
+    assert!((f(&r["ods"]["threshold"]) - 1.0 / 6.0).abs() < 1e-6);
+    assert!((f(&r["ois"]["f"]) - 0.7087).abs() < 0.005);
+    assert!((f(&r["ap"]) - 0.3076).abs() < 0.005);
+    for key in ["recall", "precision"] {
+        assert!(f(&r["ods"][key]) > 0.0 && f(&r["ois"][key]) > 0.0);
+    }
+    assert!(f(&r["seconds"]) >= 0.0);
+}
+
+#[test]
+fn cli_table_without_json() {
+    let Some(root) = bsds_root() else { return };
+    let pb = root.join("bench_sample/pb_png");
+    let out = wavegate(&[
+        "eval",
+        "edges",
+        "--bsds",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--pb",
+        pb.to_str().unwrap(),
+        "--thresholds",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("ODS-F") && text.lines().any(|l| l.starts_with("pb ")),
+        "{text}"
+    );
+}
+
+#[test]
+fn cli_bad_inputs_exit_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope");
+    let out = wavegate(&[
+        "eval",
+        "edges",
+        "--bsds",
+        missing.to_str().unwrap(),
+        "--split",
+        "val",
+        "--pb",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("wavegate: error:") && err.contains("nope"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+
+    // A folder without images.
+    let out = wavegate(&[
+        "--json",
+        "eval",
+        "edges",
+        "--bsds",
+        dir.path().to_str().unwrap(),
+        "--split",
+        "val",
+        "--method",
+        "sobel",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["error"].as_str().unwrap().contains("images"), "{v}");
+
+    // Zero thresholds.
+    let Some(root) = bsds_root() else { return };
+    let out = wavegate(&[
+        "eval",
+        "edges",
+        "--bsds",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--pb",
+        dir.path().to_str().unwrap(),
+        "--thresholds",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    // No maps for the split in --pb.
+    let out = wavegate(&[
+        "eval",
+        "edges",
+        "--bsds",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--pb",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no soft maps"));
+    // A corrupt map names its file.
+    std::fs::write(dir.path().join("2018.png"), b"not a png").unwrap();
+    let out = wavegate(&[
+        "eval",
+        "edges",
+        "--bsds",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--pb",
+        dir.path().to_str().unwrap(),
+        "--thresholds",
+        "3",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("2018.png"));
+}
