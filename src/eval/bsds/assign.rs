@@ -102,6 +102,45 @@ impl SparseCosts {
         Ok(p)
     }
 
+    /// Refills the problem from `(row, column, cost)` triples in any order (counting sort by
+    /// row, keeping the allocations). Fails when an index is out of range.
+    pub fn fill_from_triples<I>(&mut self, rows: usize, cols: usize, triples: I) -> Result<()>
+    where
+        I: Iterator<Item = (u32, u32, u32)> + Clone,
+    {
+        self.rows = rows;
+        self.cols = cols;
+        self.start.clear();
+        self.start.resize(rows + 2, 0);
+        for (r, c, _) in triples.clone() {
+            if r as usize >= rows || c as usize >= cols {
+                return Err(Error::Parameter {
+                    name: "edge",
+                    value: format!("({r}, {c})"),
+                    expected: "row and column indices below the problem's size",
+                });
+            }
+            self.start[r as usize + 2] += 1;
+        }
+        for r in 0..rows {
+            self.start[r + 2] += self.start[r + 1];
+        }
+        let m = self.start[rows + 1] as usize;
+        self.col.clear();
+        self.col.resize(m, 0);
+        self.cost.clear();
+        self.cost.resize(m, 0);
+        // start[r + 1] is the fill position of row r; after filling it is row r's end.
+        for (r, c, w) in triples {
+            let slot = &mut self.start[r as usize + 1];
+            self.col[*slot as usize] = c;
+            self.cost[*slot as usize] = w;
+            *slot += 1;
+        }
+        self.start.truncate(rows + 1);
+        Ok(())
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.rows
@@ -561,6 +600,26 @@ mod tests {
                 "case {case}: {cost:?} outlier {outlier}"
             );
         }
+    }
+
+    #[test]
+    fn triples_build_the_same_problem_as_rows() {
+        let edges = [
+            (1u32, 0u32, 5u32),
+            (0, 1, 2),
+            (1, 1, 3),
+            (0, 0, 7),
+            (2, 1, 1),
+        ];
+        let mut a = SparseCosts::new(0);
+        a.fill_from_triples(3, 2, edges.iter().copied()).unwrap();
+        let mut b = SparseCosts::new(2);
+        b.push_row([(1, 2), (0, 7)]).unwrap();
+        b.push_row([(0, 5), (1, 3)]).unwrap();
+        b.push_row([(1, 1)]).unwrap();
+        assert_eq!(a, b);
+        assert!(a.fill_from_triples(1, 2, [(1, 0, 0)].into_iter()).is_err());
+        assert!(a.fill_from_triples(2, 1, [(1, 1, 0)].into_iter()).is_err());
     }
 
     #[test]

@@ -10,8 +10,12 @@
 //! random; here the outlier links are complete and ties break deterministically, so both give
 //! optimal matchings of the same cost model and the number of matched pixels agrees.
 //!
-//! The bipartite graph is split into connected components, each solved exactly with the
-//! smaller side as rows.
+//! The human maps of an image are indexed once ([`TruthIndex`]): a padded map of which
+//! annotators have a pixel at each position and a mask of which have one within the distance.
+//! Each detected map is then matched against all annotators in one window scan of its pixels
+//! near any human boundary. Per annotator, the bipartite graph is split into connected
+//! components; each is oriented with its smaller side as the rows, and all are solved in one
+//! exact assignment (they are disjoint, so one solve is the same as one per component).
 
 use crate::error::{Error, Result};
 use crate::plane::Plane;
@@ -117,7 +121,184 @@ impl BoundaryMap {
     }
 }
 
-/// Which on pixels of each map found a partner.
+/// The largest number of annotators a [`TruthIndex`] holds (one bit each).
+pub const MAX_ANNOTATORS: usize = 64;
+
+const UNSET: u32 = u32::MAX;
+
+/// The matching geometry of one image size and one set of options.
+#[derive(Clone, Debug, PartialEq)]
+struct Geometry {
+    width: usize,
+    height: usize,
+    radius: usize,
+    stride: usize,
+    /// Window offsets `(delta in the padded buffer, cost)` within the distance, cheapest first.
+    offsets: Vec<(isize, u32)>,
+    outlier: u32,
+}
+
+impl Geometry {
+    fn new(width: usize, height: usize, opts: &CorrespondOptions) -> Self {
+        let diag = ((width * width + height * height) as f64).sqrt();
+        let max_dist = opts.max_dist * diag;
+        let radius = max_dist.ceil() as usize;
+        let stride = width + 2 * radius;
+        let r = radius as isize;
+        let mut offsets = Vec::new();
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let d2 = (dx * dx + dy * dy) as f64;
+                if d2 <= max_dist * max_dist {
+                    let cost = (d2.sqrt() * 100.0).round() as u32;
+                    offsets.push((dy, dx, cost));
+                }
+            }
+        }
+        offsets.sort_by_key(|&(dy, dx, w)| (w, dy, dx));
+        Geometry {
+            width,
+            height,
+            radius,
+            stride,
+            offsets: offsets
+                .into_iter()
+                .map(|(dy, dx, w)| (dy * stride as isize + dx, w))
+                .collect(),
+            // Capped so that sums of path costs cannot overflow.
+            outlier: (opts.outlier_cost * max_dist * 100.0)
+                .ceil()
+                .min(f64::from(u32::MAX / 4)) as u32,
+        }
+    }
+
+    /// Position of pixel `p` (`y * width + x`) in the padded buffers.
+    #[inline]
+    fn padded(&self, p: u32) -> usize {
+        let (x, y) = (p as usize % self.width, p as usize / self.width);
+        (y + self.radius) * self.stride + x + self.radius
+    }
+
+    fn padded_len(&self) -> usize {
+        self.stride * (self.height + 2 * self.radius)
+    }
+}
+
+/// The human boundary maps of one image, indexed for repeated matching.
+#[derive(Clone, Debug)]
+pub struct TruthIndex {
+    geometry: Geometry,
+    options: CorrespondOptions,
+    /// On pixels of each annotator (linear indices).
+    pixels: Vec<Vec<u32>>,
+    /// Per annotator, the node id (rank in `pixels`) at each padded position, UNSET elsewhere.
+    ids: Vec<Vec<u32>>,
+    /// Per padded position, bit k set when annotator k has a pixel there.
+    bits: Vec<u64>,
+    /// Per image pixel, bit k set when annotator k has a pixel within the distance.
+    near: Vec<u64>,
+}
+
+impl TruthIndex {
+    /// Indexes `annotators` (all of one size, at most [`MAX_ANNOTATORS`]) for matching with
+    /// `opts`.
+    pub fn new(annotators: &[BoundaryMap], opts: &CorrespondOptions) -> Result<Self> {
+        opts.validate()?;
+        if annotators.len() > MAX_ANNOTATORS {
+            return Err(Error::Parameter {
+                name: "annotators",
+                value: annotators.len().to_string(),
+                expected: "at most 64 boundary maps per image",
+            });
+        }
+        let (w, h) = annotators
+            .first()
+            .map(|a| (a.width, a.height))
+            .unwrap_or((0, 0));
+        for a in annotators {
+            if (a.width, a.height) != (w, h) {
+                return Err(Error::Shape {
+                    what: "annotator boundary maps",
+                    expected: format!("{w}x{h}"),
+                    got: format!("{}x{}", a.width, a.height),
+                });
+            }
+        }
+        let geometry = Geometry::new(w, h, opts);
+        let len = geometry.padded_len();
+        let mut bits = vec![0u64; len];
+        let mut ids = Vec::with_capacity(annotators.len());
+        for (k, a) in annotators.iter().enumerate() {
+            let mut id = vec![UNSET; len];
+            for (rank, &p) in a.on.iter().enumerate() {
+                let q = geometry.padded(p);
+                id[q] = rank as u32;
+                bits[q] |= 1 << k;
+            }
+            ids.push(id);
+        }
+        // Dilate: a pixel is near annotator k when some window offset reaches its pixels.
+        let mut near = vec![0u64; w * h];
+        let mut near_padded = vec![0u64; len];
+        for (k, a) in annotators.iter().enumerate() {
+            for &p in &a.on {
+                let q = geometry.padded(p) as isize;
+                for &(delta, _) in &geometry.offsets {
+                    near_padded[(q + delta) as usize] |= 1 << k;
+                }
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                near[y * w + x] = near_padded[geometry.padded((y * w + x) as u32)];
+            }
+        }
+        Ok(TruthIndex {
+            geometry,
+            options: *opts,
+            pixels: annotators.iter().map(|a| a.on.clone()).collect(),
+            ids,
+            bits,
+            near,
+        })
+    }
+
+    /// Number of annotators.
+    pub fn annotators(&self) -> usize {
+        self.pixels.len()
+    }
+
+    /// Number of boundary pixels of annotator `k` (0 when out of range).
+    pub fn count(&self, k: usize) -> usize {
+        self.pixels.get(k).map_or(0, Vec::len)
+    }
+
+    /// `(width, height)`.
+    pub fn dims(&self) -> (usize, usize) {
+        (self.geometry.width, self.geometry.height)
+    }
+
+    /// The options the index was built with.
+    pub fn options(&self) -> &CorrespondOptions {
+        &self.options
+    }
+}
+
+/// The matching of one detected map against every annotator of a [`TruthIndex`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Matching {
+    /// For each detected on pixel ([`BoundaryMap::on_pixels`] order): bit k set when it is
+    /// matched to a pixel of annotator k.
+    pub detected: Vec<u64>,
+    /// Per annotator, for each of its pixels: matched?
+    pub truth: Vec<Vec<bool>>,
+    /// Per annotator, the number of matched pairs.
+    pub matched: Vec<usize>,
+    /// Per annotator, the sum of the matched pairs' costs, `round(100 × distance)` each.
+    pub distance_cost: Vec<i64>,
+}
+
+/// Which on pixels of two maps found a partner (the two-map form of [`Matching`]).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Correspondence {
     /// For each on pixel of the first map (in [`BoundaryMap::on_pixels`] order): matched?
@@ -130,40 +311,32 @@ pub struct Correspondence {
     pub distance_cost: i64,
 }
 
-const UNSET: u32 = u32::MAX;
-
-/// Reusable buffers and the distance table for [`Corresponder::correspond_into`].
+/// Reusable buffers for [`Corresponder::match_into`].
 #[derive(Clone, Debug, Default)]
 pub struct Corresponder {
-    /// Cached geometry: (width, height, options) the tables below were built for.
-    key: Option<(usize, usize, u64, u64)>,
-    radius: usize,
-    /// Window offsets `(dx, dy, cost)` within the distance, cheapest first.
-    offsets: Vec<(isize, isize, u32)>,
-    outlier: u32,
-    /// Node id of each pixel of the scanned-against map, padded by `radius` on every side.
-    ids: Vec<u32>,
-    /// Edges `(node of the first map, node of the second map, cost)`.
-    edges: Vec<(u32, u32, u32)>,
+    /// Per annotator: edges `(local detected node, human pixel rank, cost)`.
+    edges: Vec<Vec<(u32, u32, u32)>>,
+    /// Per annotator: local detected node → index among the detected on pixels.
+    detected_nodes: Vec<Vec<u32>>,
+    /// Per annotator: last detected pixel given a local node, and that node.
+    last: Vec<(u32, u32)>,
     parent: Vec<u32>,
-    comp_start: Vec<u32>,
-    comp_nodes: Vec<u32>,
-    local: Vec<u32>,
-    adjacency_start1: Vec<u32>,
-    adjacency1: Vec<(u32, u32)>,
-    adjacency_start2: Vec<u32>,
-    adjacency2: Vec<(u32, u32)>,
+    /// Per component root: (detected nodes, human nodes) counts, then the orientation.
+    sides: Vec<(u32, u32)>,
+    /// Node → row or column id in the combined problem.
+    slot: Vec<u32>,
+    /// Row id → node, column id → node.
+    row_nodes: Vec<u32>,
+    col_nodes: Vec<u32>,
     problem: SparseCosts,
     solver: AssignmentSolver,
     assignment: Assignment,
-    rows: Vec<u32>,
-    cols: Vec<u32>,
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
-        let p = parent[x as usize];
-        parent[x as usize] = parent[p as usize];
+        let p = parent[parent[x as usize] as usize];
+        parent[x as usize] = p;
         x = p;
     }
     x
@@ -175,257 +348,171 @@ impl Corresponder {
         Self::default()
     }
 
-    fn prepare(&mut self, width: usize, height: usize, opts: &CorrespondOptions) {
-        let key = (
-            width,
-            height,
-            opts.max_dist.to_bits(),
-            opts.outlier_cost.to_bits(),
-        );
-        if self.key == Some(key) {
-            return;
-        }
-        self.key = Some(key);
-        let diag = ((width * width + height * height) as f64).sqrt();
-        let max_dist = opts.max_dist * diag;
-        let r = max_dist.ceil() as usize;
-        self.radius = r;
-        self.offsets.clear();
-        let ri = r as isize;
-        for dy in -ri..=ri {
-            for dx in -ri..=ri {
-                let d2 = (dx * dx + dy * dy) as f64;
-                if d2 <= max_dist * max_dist {
-                    self.offsets
-                        .push((dx, dy, (d2.sqrt() * 100.0).round() as u32));
-                }
-            }
-        }
-        self.offsets.sort_by_key(|&(dx, dy, w)| (w, dy, dx));
-        self.outlier = (opts.outlier_cost * max_dist * 100.0)
-            .ceil()
-            .min(u32::MAX as f64 / 4.0) as u32;
-        self.ids.clear();
-        self.ids.resize((width + 2 * r) * (height + 2 * r), UNSET);
-    }
-
-    /// Matches the on pixels of `map1` with those of `map2`; writes into `out`.
-    ///
-    /// Fails when the maps differ in size or the options are out of range.
-    pub fn correspond_into(
+    /// Matches the on pixels of `detected` against each annotator of `truth` separately;
+    /// writes into `out`. Fails when the sizes differ.
+    pub fn match_into(
         &mut self,
-        map1: &BoundaryMap,
-        map2: &BoundaryMap,
-        opts: &CorrespondOptions,
-        out: &mut Correspondence,
+        truth: &TruthIndex,
+        detected: &BoundaryMap,
+        out: &mut Matching,
     ) -> Result<()> {
-        opts.validate()?;
-        if (map1.width, map1.height) != (map2.width, map2.height) {
+        let g = &truth.geometry;
+        if (detected.width, detected.height) != (g.width, g.height) {
             return Err(Error::Shape {
-                what: "boundary maps to correspond",
-                expected: format!("{}x{}", map1.width, map1.height),
-                got: format!("{}x{}", map2.width, map2.height),
+                what: "detected boundary map against the ground truth",
+                expected: format!("{}x{}", g.width, g.height),
+                got: format!("{}x{}", detected.width, detected.height),
             });
         }
-        let (w, h) = (map1.width, map1.height);
-        let (n1, n2) = (map1.count(), map2.count());
-        out.matched1.clear();
-        out.matched1.resize(n1, false);
-        out.matched2.clear();
-        out.matched2.resize(n2, false);
-        out.matched = 0;
-        out.distance_cost = 0;
-        if n1 == 0 || n2 == 0 {
-            return Ok(());
+        let na = truth.annotators();
+        out.detected.clear();
+        out.detected.resize(detected.count(), 0);
+        out.truth.resize_with(na, Vec::new);
+        for (t, px) in out.truth.iter_mut().zip(&truth.pixels) {
+            t.clear();
+            t.resize(px.len(), false);
         }
-        self.prepare(w, h, opts);
-        let r = self.radius;
-        let stride = w + 2 * r;
+        out.matched.clear();
+        out.matched.resize(na, 0);
+        out.distance_cost.clear();
+        out.distance_cost.resize(na, 0);
+        self.edges.resize_with(na, Vec::new);
+        self.detected_nodes.resize_with(na, Vec::new);
+        self.last.clear();
+        self.last.resize(na, (UNSET, UNSET));
+        for k in 0..na {
+            self.edges[k].clear();
+            self.detected_nodes[k].clear();
+        }
 
-        // Index the larger map's pixels, scan the window around each pixel of the smaller.
-        let swap = n1 < n2;
-        let (indexed, scanned) = if swap { (map2, map1) } else { (map1, map2) };
-        let padded = |p: u32| {
-            let (x, y) = (p as usize % w, p as usize / w);
-            (y + r) * stride + x + r
-        };
-        for (k, &p) in indexed.on.iter().enumerate() {
-            self.ids[padded(p)] = k as u32;
-        }
-        self.edges.clear();
-        for (s, &p) in scanned.on.iter().enumerate() {
-            // The padding keeps every window inside the buffer, holding UNSET outside the image.
-            let base = padded(p) as isize;
-            for &(dx, dy, cost) in &self.offsets {
-                let id = self.ids[(base + dy * stride as isize + dx) as usize];
-                if id != UNSET {
-                    let e = if swap {
-                        (s as u32, id, cost)
-                    } else {
-                        (id, s as u32, cost)
-                    };
-                    self.edges.push(e);
+        // One window scan of the detected pixels near some human boundary gives the edges
+        // for every annotator, grouped by detected pixel, cheapest first.
+        for (i, &p) in detected.on.iter().enumerate() {
+            let near = truth.near[p as usize];
+            if near == 0 {
+                continue;
+            }
+            let q = g.padded(p) as isize;
+            for &(delta, cost) in &g.offsets {
+                let pos = (q + delta) as usize;
+                let mut b = truth.bits[pos] & near;
+                while b != 0 {
+                    let k = b.trailing_zeros() as usize;
+                    b &= b - 1;
+                    let (last_i, last_node) = &mut self.last[k];
+                    if *last_i != i as u32 {
+                        *last_i = i as u32;
+                        *last_node = self.detected_nodes[k].len() as u32;
+                        self.detected_nodes[k].push(i as u32);
+                    }
+                    self.edges[k].push((*last_node, truth.ids[k][pos], cost));
                 }
             }
         }
-        for &p in &indexed.on {
-            self.ids[padded(p)] = UNSET;
+
+        for k in 0..na {
+            self.solve_annotator(k, truth, out)?;
         }
-        if self.edges.is_empty() {
+        Ok(())
+    }
+
+    /// Solves annotator `k`'s matching exactly, component by component in one problem.
+    fn solve_annotator(&mut self, k: usize, truth: &TruthIndex, out: &mut Matching) -> Result<()> {
+        let edges = &self.edges[k];
+        if edges.is_empty() {
             return Ok(());
         }
-
-        // Connected components over nodes [0, n1) ∪ [n1, n1 + n2).
+        let n1 = self.detected_nodes[k].len();
+        let n2 = truth.pixels[k].len();
         let n = n1 + n2;
+        // Components over detected nodes [0, n1) and human nodes [n1, n1 + n2).
         self.parent.clear();
         self.parent.extend(0..n as u32);
-        for &(a, b, _) in &self.edges {
+        for &(a, b, _) in edges {
             let ra = find(&mut self.parent, a);
             let rb = find(&mut self.parent, b + n1 as u32);
             if ra != rb {
                 self.parent[ra.max(rb) as usize] = ra.min(rb);
             }
         }
-        // Group the nodes that have edges by component root (counting sort).
-        self.comp_start.clear();
-        self.comp_start.resize(n + 1, 0);
-        let mut has_edge = std::mem::take(&mut self.local);
-        has_edge.clear();
-        has_edge.resize(n, 0);
-        for &(a, b, _) in &self.edges {
-            has_edge[a as usize] = 1;
-            has_edge[b as usize + n1] = 1;
+        // Count each component's sides: every detected node has an edge; human nodes count
+        // once, when first seen.
+        self.sides.clear();
+        self.sides.resize(n, (0, 0));
+        self.slot.clear();
+        self.slot.resize(n, UNSET);
+        for v in 0..n1 {
+            let root = find(&mut self.parent, v as u32) as usize;
+            self.sides[root].0 += 1;
         }
-        for (v, &flag) in has_edge.iter().enumerate() {
-            if flag == 1 {
-                let root = find(&mut self.parent, v as u32);
-                self.comp_start[root as usize + 1] += 1;
+        for &(_, b, _) in edges {
+            let v = b as usize + n1;
+            if self.slot[v] == UNSET {
+                self.slot[v] = 0;
+                let root = find(&mut self.parent, v as u32) as usize;
+                self.sides[root].1 += 1;
             }
         }
+        // Rows are each component's smaller side: fewer insertions, fewer rows unmatched.
+        let rows_are_detected = |sides: &[(u32, u32)], root: usize| {
+            let (d, h) = sides[root];
+            d <= h
+        };
+        self.row_nodes.clear();
+        self.col_nodes.clear();
         for v in 0..n {
-            self.comp_start[v + 1] += self.comp_start[v];
-        }
-        self.comp_nodes.clear();
-        self.comp_nodes.resize(self.comp_start[n] as usize, 0);
-        {
-            let mut fill = self.comp_start.clone();
-            for (v, &flag) in has_edge.iter().enumerate() {
-                if flag == 1 {
-                    let root = find(&mut self.parent, v as u32) as usize;
-                    self.comp_nodes[fill[root] as usize] = v as u32;
-                    fill[root] += 1;
-                }
-            }
-        }
-        // Node → local index within its component's side (reuses the flag buffer).
-        let mut local = has_edge;
-
-        // Adjacency from both sides (CSR), edge lists already hold the costs.
-        build_adjacency(
-            n1,
-            self.edges.iter().map(|&(a, b, c)| (a, b, c)),
-            &mut self.adjacency_start1,
-            &mut self.adjacency1,
-        );
-        build_adjacency(
-            n2,
-            self.edges.iter().map(|&(a, b, c)| (b, a, c)),
-            &mut self.adjacency_start2,
-            &mut self.adjacency2,
-        );
-
-        for root in 0..n {
-            let (a, b) = (
-                self.comp_start[root] as usize,
-                self.comp_start[root + 1] as usize,
-            );
-            if a == b {
+            let is_detected = v < n1;
+            if !is_detected && self.slot[v] == UNSET {
                 continue;
             }
-            self.rows.clear();
-            self.cols.clear();
-            let side1_count = self.comp_nodes[a..b]
-                .iter()
-                .filter(|&&v| (v as usize) < n1)
-                .count();
-            let side2_count = (b - a) - side1_count;
-            // Rows are the smaller side: fewer insertions, fewer rows left unmatched.
-            let rows_are_1 = side1_count <= side2_count;
-            for &v in &self.comp_nodes[a..b] {
-                let is1 = (v as usize) < n1;
-                if is1 == rows_are_1 {
-                    local[v as usize] = self.rows.len() as u32;
-                    self.rows.push(v);
-                } else {
-                    local[v as usize] = self.cols.len() as u32;
-                    self.cols.push(v);
-                }
-            }
-            self.problem.clear(self.cols.len());
-            for &v in &self.rows {
-                let (start, adj, offset) = if rows_are_1 {
-                    (&self.adjacency_start1, &self.adjacency1, n1)
-                } else {
-                    (&self.adjacency_start2, &self.adjacency2, 0)
-                };
-                let own = if rows_are_1 {
-                    v as usize
-                } else {
-                    v as usize - n1
-                };
-                let (s, e) = (start[own] as usize, start[own + 1] as usize);
-                let local = &local;
-                // Local column ids are in range by construction: pushing cannot fail.
-                self.problem.push_row(
-                    adj[s..e]
-                        .iter()
-                        .map(|&(other, cost)| (local[other as usize + offset], cost)),
-                )?;
-            }
-            self.solver
-                .solve_into(&self.problem, self.outlier, &mut self.assignment);
-            out.matched += self.assignment.matched;
-            out.distance_cost += self.assignment.edge_cost;
-            for (lr, c) in self.assignment.row_to_col.iter().enumerate() {
-                if let Some(lc) = *c {
-                    let (vr, vc) = (self.rows[lr] as usize, self.cols[lc as usize] as usize);
-                    let (v1, v2) = if rows_are_1 { (vr, vc) } else { (vc, vr) };
-                    out.matched1[v1] = true;
-                    out.matched2[v2 - n1] = true;
-                }
+            let root = find(&mut self.parent, v as u32) as usize;
+            if rows_are_detected(&self.sides, root) == is_detected {
+                self.slot[v] = self.row_nodes.len() as u32;
+                self.row_nodes.push(v as u32);
+            } else {
+                self.slot[v] = self.col_nodes.len() as u32;
+                self.col_nodes.push(v as u32);
             }
         }
-        self.local = local;
+        let (slot, parent, sides) = (&self.slot, &self.parent, &self.sides);
+        let root_of = |mut x: u32| {
+            while parent[x as usize] != x {
+                x = parent[x as usize];
+            }
+            x as usize
+        };
+        self.problem.fill_from_triples(
+            self.row_nodes.len(),
+            self.col_nodes.len(),
+            edges.iter().map(|&(a, b, c)| {
+                let hb = b + n1 as u32;
+                if rows_are_detected(sides, root_of(a)) {
+                    (slot[a as usize], slot[hb as usize], c)
+                } else {
+                    (slot[hb as usize], slot[a as usize], c)
+                }
+            }),
+        )?;
+        self.solver
+            .solve_into(&self.problem, truth.geometry.outlier, &mut self.assignment);
+        out.matched[k] = self.assignment.matched;
+        out.distance_cost[k] = self.assignment.edge_cost;
+        for (r, c) in self.assignment.row_to_col.iter().enumerate() {
+            if let Some(c) = *c {
+                let (vr, vc) = (
+                    self.row_nodes[r] as usize,
+                    self.col_nodes[c as usize] as usize,
+                );
+                let (d, h) = if vr < n1 { (vr, vc) } else { (vc, vr) };
+                out.detected[self.detected_nodes[k][d] as usize] |= 1 << k;
+                out.truth[k][h - n1] = true;
+            }
+        }
         Ok(())
     }
 }
 
-/// CSR adjacency of `nodes` nodes from `(node, other, cost)` triples.
-fn build_adjacency(
-    nodes: usize,
-    edges: impl Iterator<Item = (u32, u32, u32)> + Clone,
-    start: &mut Vec<u32>,
-    adj: &mut Vec<(u32, u32)>,
-) {
-    start.clear();
-    start.resize(nodes + 1, 0);
-    for (v, _, _) in edges.clone() {
-        start[v as usize + 1] += 1;
-    }
-    for v in 0..nodes {
-        start[v + 1] += start[v];
-    }
-    adj.clear();
-    adj.resize(start[nodes] as usize, (0, 0));
-    let mut fill: Vec<u32> = start[..nodes].to_vec();
-    for (v, other, cost) in edges {
-        adj[fill[v as usize] as usize] = (other, cost);
-        fill[v as usize] += 1;
-    }
-}
-
-/// Matches two boundary planes (non-zero = on) with fresh buffers;
-/// see [`Corresponder::correspond_into`].
+/// Matches two boundary planes (non-zero = on); see [`Corresponder::match_into`].
 ///
 /// ```
 /// use wavegate::{Plane, eval::bsds::correspond::{correspond_pixels, CorrespondOptions}};
@@ -442,14 +529,16 @@ pub fn correspond_pixels(
     map2: &Plane<u8>,
     opts: &CorrespondOptions,
 ) -> Result<Correspondence> {
-    let mut out = Correspondence::default();
-    Corresponder::new().correspond_into(
-        &BoundaryMap::from_plane(map1),
-        &BoundaryMap::from_plane(map2),
-        opts,
-        &mut out,
-    )?;
-    Ok(out)
+    let (m1, m2) = (BoundaryMap::from_plane(map1), BoundaryMap::from_plane(map2));
+    let truth = TruthIndex::new(std::slice::from_ref(&m2), opts)?;
+    let mut m = Matching::default();
+    Corresponder::new().match_into(&truth, &m1, &mut m)?;
+    Ok(Correspondence {
+        matched1: m.detected.iter().map(|&b| b != 0).collect(),
+        matched2: m.truth.pop().unwrap_or_default(),
+        matched: m.matched[0],
+        distance_cost: m.distance_cost[0],
+    })
 }
 
 #[cfg(test)]
@@ -534,28 +623,62 @@ mod tests {
     fn agrees_with_the_global_all_pairs_problem() {
         let mut rng = ChaCha8Rng::seed_from_u64(99);
         let mut corr = Corresponder::new();
-        let mut out = Correspondence::default();
-        for case in 0..200 {
+        let mut out = Matching::default();
+        for case in 0..150 {
             let w = rng.random_range(5..60);
             let h = rng.random_range(5..60);
             let da: f64 = rng.random_range(0.0..0.3);
-            let db: f64 = rng.random_range(0.0..0.3);
             let a = Plane::from_fn(w, h, |_, _| u8::from(rng.random_bool(da)));
-            let b = Plane::from_fn(w, h, |_, _| u8::from(rng.random_bool(db)));
+            let truth: Vec<Plane<u8>> = (0..rng.random_range(1..5))
+                .map(|_| {
+                    let db: f64 = rng.random_range(0.0..0.3);
+                    Plane::from_fn(w, h, |_, _| u8::from(rng.random_bool(db)))
+                })
+                .collect();
             let opts = CorrespondOptions {
                 max_dist: rng.random_range(0.0..0.08),
                 ..CorrespondOptions::default()
             };
-            let (ma, mb) = (BoundaryMap::from_plane(&a), BoundaryMap::from_plane(&b));
-            corr.correspond_into(&ma, &mb, &opts, &mut out).unwrap();
-            let (matched, cost) = reference(&a, &b, &opts);
+            let maps: Vec<BoundaryMap> = truth.iter().map(BoundaryMap::from_plane).collect();
+            let index = TruthIndex::new(&maps, &opts).unwrap();
+            let ma = BoundaryMap::from_plane(&a);
+            corr.match_into(&index, &ma, &mut out).unwrap();
+            for (k, b) in truth.iter().enumerate() {
+                let (matched, cost) = reference(&a, b, &opts);
+                assert_eq!(
+                    (out.matched[k], out.distance_cost[k]),
+                    (matched, cost),
+                    "case {case} annotator {k}"
+                );
+                let bit = 1u64 << k;
+                assert_eq!(
+                    out.detected.iter().filter(|&&m| m & bit != 0).count(),
+                    matched
+                );
+                assert_eq!(out.truth[k].iter().filter(|&&m| m).count(), matched);
+            }
+            // The two-map form agrees.
+            let c = correspond_pixels(&a, &truth[0], &opts).unwrap();
             assert_eq!(
-                (out.matched, out.distance_cost),
-                (matched, cost),
-                "case {case}"
+                (c.matched, c.distance_cost),
+                (out.matched[0], out.distance_cost[0])
             );
-            assert_eq!(out.matched1.iter().filter(|&&m| m).count(), matched);
-            assert_eq!(out.matched2.iter().filter(|&&m| m).count(), matched);
         }
+    }
+
+    #[test]
+    fn matched_pairs_are_within_the_distance() {
+        // Check the actual pairs through a one-pixel-per-row layout: a diagonal against a
+        // shifted diagonal; every matched pixel has a partner within the tolerance.
+        let (w, h) = (300, 200);
+        let a = Plane::from_fn(w, h, |x, y| u8::from(x == y + 10));
+        let b = Plane::from_fn(w, h, |x, y| u8::from(x == y + 13 || (x == 250 && y > 150)));
+        let c = correspond_pixels(&a, &b, &CorrespondOptions::default()).unwrap();
+        // Tolerance 0.0075 × 360.6 = 2.7 pixels. The shifted diagonal's pixels are 3 apart
+        // horizontally but √5 = 2.24 apart along (2, −1): all match except near the ends,
+        // each at cost 224, and none of the vertical segment's pixels far to the right.
+        assert!(c.matched >= 180, "{}", c.matched);
+        assert_eq!(c.distance_cost, c.matched as i64 * 224);
+        assert!(c.matched <= 200);
     }
 }

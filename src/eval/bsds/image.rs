@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 
-use super::correspond::{BoundaryMap, CorrespondOptions, Correspondence, Corresponder};
+use super::correspond::{BoundaryMap, CorrespondOptions, Corresponder, Matching, TruthIndex};
 use super::thin::Thinner;
 
 /// Whether thresholded maps are thinned before matching.
@@ -145,12 +145,11 @@ pub struct ImageCounts {
 pub struct ImageEvaluator {
     thinner: Thinner,
     corresponder: Corresponder,
-    correspondence: Correspondence,
+    matching: Matching,
     binary: Plane<u8>,
     thinned: Plane<u8>,
     previous: Plane<u8>,
     detected: BoundaryMap,
-    accumulated: Vec<bool>,
 }
 
 impl Default for ImageEvaluator {
@@ -158,12 +157,11 @@ impl Default for ImageEvaluator {
         ImageEvaluator {
             thinner: Thinner::new(),
             corresponder: Corresponder::new(),
-            correspondence: Correspondence::default(),
+            matching: Matching::default(),
             binary: Plane::new(0, 0),
             thinned: Plane::new(0, 0),
             previous: Plane::new(0, 0),
             detected: BoundaryMap::default(),
-            accumulated: Vec::new(),
         }
     }
 }
@@ -210,6 +208,7 @@ impl ImageEvaluator {
             v.resize(n, 0);
         }
         let human: u64 = truth.annotators.iter().map(|a| a.count() as u64).sum();
+        let index = TruthIndex::new(&truth.annotators, &opts.correspond)?;
         let mut last_byte = None;
         let mut have_previous = false;
         for (k, &t) in ts.iter().enumerate() {
@@ -233,25 +232,10 @@ impl ImageEvaluator {
                 continue;
             }
             self.detected.set_from_plane(&self.thinned);
-            self.accumulated.clear();
-            self.accumulated.resize(self.detected.count(), false);
-            for gt in &truth.annotators {
-                self.corresponder.correspond_into(
-                    &self.detected,
-                    gt,
-                    &opts.correspond,
-                    &mut self.correspondence,
-                )?;
-                out.cnt_r[k] += self.correspondence.matched as u64;
-                for (acc, &m) in self
-                    .accumulated
-                    .iter_mut()
-                    .zip(&self.correspondence.matched1)
-                {
-                    *acc |= m;
-                }
-            }
-            out.cnt_p[k] = self.accumulated.iter().filter(|&&m| m).count() as u64;
+            self.corresponder
+                .match_into(&index, &self.detected, &mut self.matching)?;
+            out.cnt_r[k] = self.matching.matched.iter().map(|&m| m as u64).sum();
+            out.cnt_p[k] = self.matching.detected.iter().filter(|&&b| b != 0).count() as u64;
             out.sum_p[k] = self.detected.count() as u64;
             std::mem::swap(&mut self.previous, &mut self.thinned);
             have_previous = true;

@@ -12,7 +12,9 @@ pub mod dataset;
 pub mod image;
 pub mod thin;
 
-pub use correspond::{BoundaryMap, CorrespondOptions, Correspondence, Corresponder};
+pub use correspond::{
+    BoundaryMap, CorrespondOptions, Correspondence, Corresponder, Matching, TruthIndex,
+};
 pub use dataset::{
     BenchmarkReport, DatasetItem, OisScore, PrPoint, Split, evaluate_dataset, list_split, quantize,
 };
