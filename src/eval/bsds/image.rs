@@ -341,6 +341,8 @@ mod tests {
     #[test]
     fn agrees_with_the_plain_loop() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut evaluator = ImageEvaluator::new();
+        let mut fast = ImageCounts::default();
         for _ in 0..10 {
             let (w, h) = (rng.random_range(20..70), rng.random_range(20..70));
             // A smooth soft map with few distinct levels (so that thresholds repeat) plus noise.
@@ -365,9 +367,13 @@ mod tests {
                 thresholds: n,
                 ..BenchmarkOptions::default()
             };
-            let fast = evaluate_image(&soft, &gt, &opts).unwrap();
+            // One evaluator across images of different sizes: buffers must not leak over.
+            evaluator
+                .evaluate_into(&soft, &gt, &opts, &mut fast)
+                .unwrap();
             let slow = reference(&soft, &truth, n);
             assert_eq!(fast, slow);
+            assert_eq!(evaluate_image(&soft, &gt, &opts).unwrap(), slow);
         }
     }
 
