@@ -1,77 +1,375 @@
-//! The wavelet edge detector: grey-level edge strength and gradient from Haar detail
-//! coefficients (first simple version: one undecimated Haar level at full resolution).
+//! The wavelet edge detector: grey-level edge strength and gradient at full resolution from
+//! the detail coefficients of several levels of the undecimated wavelet transform, combined
+//! across scales by their geometric mean (a normalised multiscale product).
+//!
+//! # What it computes
+//! For levels `j = first_level ..= first_level + levels - 1` of the undecimated ("à trous")
+//! transform of the selected wavelet, the vertical detail `cV_j` (high-pass along x,
+//! low-pass along y) is the horizontal gradient and the horizontal detail `cH_j` (high-pass
+//! along y, low-pass along x) the vertical one, both at every pixel. The filters are
+//! normalised so that a step edge of contrast `S` gives `|(cV_j, cH_j)| = S` at every level
+//! (see the wavelet module's à trous filters), so that scales are comparable. Then
+//!
+//! * `strength = (Π_j |(cV_j, cH_j)|)^(1 / levels)`: the geometric mean of the per-level
+//!   magnitudes, in grey levels;
+//! * `(gx, gy) = mean_j (cV_j, cH_j)`: the gradient whose direction thinning follows.
+//!
+//! # Why
+//! A true edge persists across scales while noise and fine texture decay quickly as the
+//! scale grows (Mallat's "modulus maxima" observation, used by multiscale-product edge
+//! detectors): the product is large only where every level responds, so it suppresses
+//! noise much better than any single level, while the finest level keeps the localisation.
+//! The geometric mean is a monotone function of the product (same ranking, same
+//! thresholds-sweep results) that stays in grey levels: a clean step of contrast `S` gives
+//! strength `S` whatever the number of levels. The undecimated transform is used rather
+//! than the decimated one because decimation makes the response depend on where an edge
+//! falls (a decimated Haar level misses half of all step edges); every level here runs at
+//! full resolution, so no up-sampling is needed either.
+//!
+//! The diagonal detail is not used: it responds to corners and checkerboards, not to the
+//! edge gradient, and adds noise. Boundaries are mirrored (PyWavelets' `'symmetric'`).
+//! With the Haar wavelet at level 1 the filters are 2×2 differences centred half a pixel
+//! right of and below each pixel; deeper levels are centred on that same point.
 
 use crate::edges::EdgeMap;
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::wavelet::Wavelet;
+use crate::wavelet::edge_support::{correlate_column, correlate_row, edge_filters};
+
+/// The deepest level the detector goes to (a hole of 128 pixels).
+pub const MAX_EDGE_LEVEL: usize = 8;
 
 /// Settings of the wavelet edge detector.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WaveletEdgeOptions {
     /// Which wavelet's detail coefficients measure the edges.
     pub wavelet: Wavelet,
-    /// How many decomposition levels are combined.
+    /// How many decomposition levels are combined (1 to 6).
     pub levels: usize,
+    /// The finest level used (1 = the finest the image has). Levels below it are still
+    /// computed, only for their approximation (they smooth the image first).
+    pub first_level: usize,
 }
 
 impl Default for WaveletEdgeOptions {
+    /// Haar, two levels from level 1.
     fn default() -> Self {
         WaveletEdgeOptions {
             wavelet: Wavelet::Haar,
             levels: 2,
+            first_level: 1,
         }
     }
 }
 
-/// Grey-level edge strength and gradient at full resolution.
-///
-/// This first version uses one level of the undecimated Haar transform: at each pixel the
-/// vertical detail `cV` (difference of the two columns of the 2×2 block to its lower right)
-/// is the horizontal gradient and the horizontal detail `cH` the vertical one; the strength
-/// is their Euclidean norm. The last row and column repeat the edge samples.
-pub fn wavelet_edges(input: &Plane<u8>, options: &WaveletEdgeOptions) -> Result<EdgeMap> {
-    let (w, h) = input.dims();
-    let mut map = EdgeMap::new(w, h);
-    if options.levels == 0 {
-        return Err(Error::Parameter {
-            name: "levels",
-            value: options.levels.to_string(),
-            expected: "at least 1",
-        });
+impl WaveletEdgeOptions {
+    /// Checks the level settings.
+    pub fn validate(&self) -> Result<()> {
+        if self.levels == 0 || self.levels > 6 {
+            return Err(Error::Parameter {
+                name: "levels",
+                value: self.levels.to_string(),
+                expected: "a number of levels from 1 to 6",
+            });
+        }
+        if self.first_level == 0 || self.first_level + self.levels - 1 > MAX_EDGE_LEVEL {
+            return Err(Error::Parameter {
+                name: "first_level",
+                value: self.first_level.to_string(),
+                expected: "at least 1, with first_level + levels - 1 at most 8",
+            });
+        }
+        Ok(())
     }
-    if w == 0 || h == 0 {
-        return Ok(map);
+}
+
+/// Buffers the detector reuses from frame to frame.
+#[derive(Clone, Debug)]
+pub struct WaveletEdgeWorkspace {
+    approx: Plane<f32>,
+    low_x: Plane<f32>,
+    high_x: Plane<f32>,
+    product: Plane<f32>,
+    row_gx: Vec<f32>,
+    row_gy: Vec<f32>,
+}
+
+impl Default for WaveletEdgeWorkspace {
+    fn default() -> Self {
+        Self::new()
     }
-    for y in 0..h {
-        let y1 = (y + 1).min(h - 1);
-        for x in 0..w {
-            let x1 = (x + 1).min(w - 1);
-            let a = f32::from(input.get(x, y));
-            let b = f32::from(input.get(x1, y));
-            let c = f32::from(input.get(x, y1));
-            let d = f32::from(input.get(x1, y1));
-            let gx = 0.5 * ((b + d) - (a + c));
-            let gy = 0.5 * ((c + d) - (a + b));
-            map.gx.set(x, y, gx);
-            map.gy.set(x, y, gy);
-            map.strength.set(x, y, gx.hypot(gy));
+}
+
+impl WaveletEdgeWorkspace {
+    /// An empty workspace (buffers grow on first use).
+    pub fn new() -> Self {
+        WaveletEdgeWorkspace {
+            approx: Plane::new(0, 0),
+            low_x: Plane::new(0, 0),
+            high_x: Plane::new(0, 0),
+            product: Plane::new(0, 0),
+            row_gx: Vec::new(),
+            row_gy: Vec::new(),
         }
     }
+}
+
+fn fit(p: &mut Plane<f32>, w: usize, h: usize) {
+    if p.dims() != (w, h) {
+        p.reshape(w, h, 0.0);
+    }
+}
+
+/// Squared magnitudes are divided by this before multiplying levels (keeps products of up
+/// to six levels far from f32 overflow and underflow).
+const E_SCALE: f32 = 1.0 / 256.0;
+/// Normalised squared magnitudes below this count as zero (no denormals in the product).
+const E_FLOOR: f32 = 1e-6;
+
+/// Grey-level edge strength and gradient at full resolution (see the module docs).
+///
+/// ```
+/// use wavegate::Plane;
+/// use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+/// let img = Plane::from_fn(32, 16, |x, _| if x >= 16 { 200u8 } else { 50 });
+/// let map = wavelet_edges(&img, &WaveletEdgeOptions::default())?;
+/// assert!((map.strength.get(15, 8) - 150.0).abs() < 1e-3);
+/// assert!(map.gx.get(15, 8) > 0.0 && map.strength.get(4, 8) == 0.0);
+/// # Ok::<(), wavegate::Error>(())
+/// ```
+pub fn wavelet_edges(input: &Plane<u8>, options: &WaveletEdgeOptions) -> Result<EdgeMap> {
+    let mut map = EdgeMap::new(input.width(), input.height());
+    let mut ws = WaveletEdgeWorkspace::new();
+    wavelet_edges_into(input, options, &mut ws, &mut map)?;
     Ok(map)
+}
+
+/// [`wavelet_edges`] into caller-kept buffers (`out` is reshaped to the input's size).
+pub fn wavelet_edges_into(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    ws: &mut WaveletEdgeWorkspace,
+    out: &mut EdgeMap,
+) -> Result<()> {
+    options.validate()?;
+    let (w, h) = input.dims();
+    for p in [&mut out.strength, &mut out.gx, &mut out.gy] {
+        fit(p, w, h);
+    }
+    if w == 0 || h == 0 {
+        return Ok(());
+    }
+    fit(&mut ws.approx, w, h);
+    fit(&mut ws.low_x, w, h);
+    fit(&mut ws.high_x, w, h);
+    fit(&mut ws.product, w, h);
+    ws.row_gx.resize(w, 0.0);
+    ws.row_gy.resize(w, 0.0);
+    for (a, s) in ws.approx.data_mut().iter_mut().zip(input.data()) {
+        *a = f32::from(*s);
+    }
+
+    let last = options.first_level + options.levels - 1;
+    for level in 1..=last {
+        let f = edge_filters(options.wavelet, level);
+        let used = level >= options.first_level;
+        let first_used = level == options.first_level;
+        for y in 0..h {
+            correlate_row(ws.approx.row(y), ws.low_x.row_mut(y), f.lo.as_slice());
+            if used {
+                correlate_row(ws.approx.row(y), ws.high_x.row_mut(y), f.hi.as_slice());
+            }
+        }
+        for y in 0..h {
+            if used {
+                correlate_column(&ws.high_x, y, &mut ws.row_gx, f.lo.as_slice());
+                correlate_column(&ws.low_x, y, &mut ws.row_gy, f.hi.as_slice());
+                let rows = ws
+                    .row_gx
+                    .iter()
+                    .zip(&ws.row_gy)
+                    .zip(out.gx.row_mut(y))
+                    .zip(out.gy.row_mut(y))
+                    .zip(ws.product.row_mut(y));
+                for ((((&gx, &gy), ox), oy), p) in rows {
+                    let e = (gx * gx + gy * gy) * E_SCALE;
+                    let e = if e < E_FLOOR { 0.0 } else { e };
+                    if first_used {
+                        *ox = gx;
+                        *oy = gy;
+                        *p = e;
+                    } else {
+                        *ox += gx;
+                        *oy += gy;
+                        *p *= e;
+                    }
+                }
+            }
+            if level < last {
+                // The row pass is done, so the approximation can be overwritten in place.
+                correlate_column(&ws.low_x, y, ws.approx.row_mut(y), f.lo.as_slice());
+            }
+        }
+    }
+
+    let inv_l = 1.0 / options.levels as f32;
+    let unscale = E_SCALE.recip().sqrt();
+    let root = |p: f32| -> f32 {
+        match options.levels {
+            1 => p.sqrt(),
+            2 => p.sqrt().sqrt(),
+            4 => p.sqrt().sqrt().sqrt(),
+            n => p.powf(0.5 / n as f32),
+        }
+    };
+    for (s, p) in out.strength.data_mut().iter_mut().zip(ws.product.data()) {
+        *s = unscale * root(*p);
+    }
+    if options.levels > 1 {
+        for g in out.gx.data_mut().iter_mut().chain(out.gy.data_mut()) {
+            *g *= inv_l;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn step(w: usize, h: usize, at: usize) -> Plane<u8> {
+        Plane::from_fn(w, h, |x, _| if x >= at { 200u8 } else { 10 })
+    }
+
+    /// Slow, obvious version of one undecimated Haar level: 2×2 block differences.
+    fn haar_level1_reference(img: &Plane<u8>) -> (Plane<f32>, Plane<f32>) {
+        let (w, h) = img.dims();
+        let at = |x: usize, y: usize| f32::from(img.get(x.min(w - 1), y.min(h - 1)));
+        let gx = Plane::from_fn(w, h, |x, y| {
+            0.5 * (at(x + 1, y) + at(x + 1, y + 1) - at(x, y) - at(x, y + 1))
+        });
+        let gy = Plane::from_fn(w, h, |x, y| {
+            0.5 * (at(x, y + 1) + at(x + 1, y + 1) - at(x, y) - at(x + 1, y))
+        });
+        (gx, gy)
+    }
+
     #[test]
-    fn vertical_step_gives_horizontal_gradient() {
-        let img = Plane::from_fn(8, 6, |x, _| if x >= 4 { 200u8 } else { 10 });
-        let map = wavelet_edges(&img, &WaveletEdgeOptions::default()).unwrap();
-        assert_eq!(map.gx.get(3, 2), 190.0);
-        assert_eq!(map.gy.get(3, 2), 0.0);
-        assert_eq!(map.strength.get(1, 2), 0.0);
-        assert_eq!(map.strength.get(3, 2), 190.0);
+    fn one_haar_level_equals_block_differences() {
+        let img = Plane::from_fn(13, 9, |x, y| ((x * 37 + y * 91 + x * y * 7) % 256) as u8);
+        let opts = WaveletEdgeOptions {
+            levels: 1,
+            ..Default::default()
+        };
+        let map = wavelet_edges(&img, &opts).unwrap();
+        let (gx, gy) = haar_level1_reference(&img);
+        for i in 0..img.data().len() {
+            let (a, b) = (map.gx.data()[i], gx.data()[i]);
+            let (c, d) = (map.gy.data()[i], gy.data()[i]);
+            assert!((a - b).abs() < 1e-3 && (c - d).abs() < 1e-3, "pixel {i}");
+            let s = map.strength.data()[i];
+            let want = b.hypot(d);
+            assert!(want < 1e-3 * 16.0 || (s - want).abs() < 1e-3 * want.max(1.0));
+        }
+    }
+
+    #[test]
+    fn step_edge_strength_is_its_contrast_for_every_wavelet() {
+        for wavelet in Wavelet::ALL {
+            for levels in 1..4 {
+                let opts = WaveletEdgeOptions {
+                    wavelet,
+                    levels,
+                    first_level: 1,
+                };
+                let map = wavelet_edges(&step(64, 12, 32), &opts).unwrap();
+                let row: Vec<f32> = map.strength.row(6).to_vec();
+                let peak = row.iter().copied().fold(0.0, f32::max);
+                let argmax = row.iter().position(|&v| v == peak).unwrap();
+                // db2 is asymmetric (its levels peak a fraction of a pixel apart) and the CDF
+                // low-passes have negative taps (the approximation overshoots a little).
+                let tol = match wavelet {
+                    Wavelet::Lazy | Wavelet::Haar => 0.5,
+                    _ => 20.0,
+                };
+                assert!(
+                    (peak - 190.0).abs() < tol,
+                    "{wavelet} L{levels}: peak {peak}"
+                );
+                assert!(
+                    (30..=32).contains(&argmax),
+                    "{wavelet} L{levels}: at {argmax}"
+                );
+                assert!(map.gx.get(argmax, 6) > 0.0 && map.gy.get(argmax, 6).abs() < 1e-3);
+                assert_eq!(map.strength.get(2, 6), 0.0, "{wavelet} flat region");
+            }
+        }
+    }
+
+    #[test]
+    fn more_levels_suppress_noise_relative_to_edges() {
+        // A step plus deterministic pseudo-random noise: the ratio of edge strength to
+        // the mean strength in the flat part must grow with the number of levels.
+        let mut seed = 12345u32;
+        let img = Plane::from_fn(96, 64, |x, _| {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let noise = (seed >> 24) as i32 % 31 - 15;
+            ((if x >= 48 { 170 } else { 80 }) + noise).clamp(0, 255) as u8
+        });
+        let ratio = |levels| {
+            let opts = WaveletEdgeOptions {
+                levels,
+                ..Default::default()
+            };
+            let m = wavelet_edges(&img, &opts).unwrap();
+            let edge: f32 = (8..56).map(|y| m.strength.get(47, y)).sum::<f32>() / 48.0;
+            let flat: f32 = (8..56)
+                .flat_map(|y| (8..30).map(move |x| (x, y)))
+                .map(|(x, y)| m.strength.get(x, y))
+                .sum::<f32>()
+                / (48.0 * 22.0);
+            edge / flat
+        };
+        let (r1, r2, r3) = (ratio(1), ratio(2), ratio(3));
+        assert!(r2 > 1.3 * r1 && r3 > r2, "ratios {r1} {r2} {r3}");
+    }
+
+    #[test]
+    fn into_reuses_buffers_and_matches() {
+        let img = Plane::from_fn(20, 15, |x, y| ((x * y * 3 + x) % 256) as u8);
+        let opts = WaveletEdgeOptions::default();
+        let mut ws = WaveletEdgeWorkspace::new();
+        let mut map = EdgeMap::new(3, 3);
+        wavelet_edges_into(&img, &opts, &mut ws, &mut map).unwrap();
+        assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
+        wavelet_edges_into(&img, &opts, &mut ws, &mut map).unwrap();
+        assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
+    }
+
+    #[test]
+    fn odd_tiny_and_invalid_inputs() {
+        for (w, h) in [(1, 1), (1, 7), (5, 1), (3, 2)] {
+            let img = Plane::from_fn(w, h, |x, y| (x * 40 + y * 70) as u8);
+            let map = wavelet_edges(&img, &WaveletEdgeOptions::default()).unwrap();
+            assert_eq!(map.strength.dims(), (w, h));
+            assert!(map.strength.data().iter().all(|v| v.is_finite()));
+        }
+        let empty = Plane::<u8>::new(0, 4);
+        assert_eq!(
+            wavelet_edges(&empty, &Default::default())
+                .unwrap()
+                .strength
+                .dims(),
+            (0, 4)
+        );
+        for (levels, first_level) in [(0, 1), (7, 1), (2, 0), (3, 7)] {
+            let opts = WaveletEdgeOptions {
+                levels,
+                first_level,
+                ..Default::default()
+            };
+            assert!(wavelet_edges(&step(8, 8, 4), &opts).is_err());
+        }
     }
 }

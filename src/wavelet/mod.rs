@@ -15,6 +15,7 @@
 //! wavelets correspond to PyWavelets' `haar`, `db2`, `bior2.2` (CDF 5/3) and `bior4.4`
 //! (CDF 9/7); the lazy wavelet is even samples as approximation, odd samples as detail.
 
+mod atrous;
 mod filterbank;
 mod haar2d;
 mod integer53;
@@ -23,6 +24,7 @@ mod lifting;
 mod mosaic;
 mod multilevel;
 mod scheme;
+mod timing;
 
 pub use filterbank::{Filters, dwt, dwt2, dwt2_into, idwt, idwt2};
 pub use integer53::{ilwt2_53_int, ilwt53_int, lwt2_53_int, lwt53_int};
@@ -160,6 +162,11 @@ pub fn coeff_len(n: usize, wavelet: Wavelet, boundary: Boundary) -> usize {
         Boundary::Periodization => n.div_ceil(2),
         Boundary::Symmetric => (n + wavelet.scheme().filter_len - 1) / 2,
     }
+}
+
+/// Undecimated (à trous) edge filters and correlation helpers for the edge detector.
+pub(crate) mod edge_support {
+    pub(crate) use super::atrous::{correlate_column, correlate_row, edge_filters};
 }
 
 #[cfg(test)]

@@ -1,0 +1,40 @@
+//! Release-mode timing of the transforms at 640×480 (an ignored test: run with
+//! `cargo test --release --lib wavelet::timing -- --ignored --nocapture`). Never asserts a time.
+
+#[cfg(test)]
+mod tests {
+    use crate::plane::Plane;
+    use crate::wavelet::{Boundary, Level2d, Wavelet, dwt2_into, lwt2_into};
+    use std::time::Instant;
+
+    fn median_ms(mut f: impl FnMut(), reps: usize) -> f64 {
+        f();
+        let mut t: Vec<f64> = (0..reps)
+            .map(|_| {
+                let s = Instant::now();
+                f();
+                s.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t[reps / 2]
+    }
+
+    #[test]
+    #[ignore = "timing; run in release with --ignored --nocapture"]
+    fn transforms_640x480() {
+        let img = Plane::from_fn(640, 480, |x, y| ((x * 7 + y * 13) % 256) as f32);
+        let mut level = Level2d::new();
+        for w in Wavelet::ALL {
+            for b in [Boundary::Periodization, Boundary::Symmetric] {
+                let ms = median_ms(|| lwt2_into(&img, w, b, &mut level).unwrap(), 101);
+                println!("lwt2 {:6} {:13} {ms:.4} ms", w.name(), b.name());
+            }
+        }
+        for w in [Wavelet::Haar, Wavelet::Db2] {
+            let b = Boundary::Periodization;
+            let ms = median_ms(|| dwt2_into(&img, w, b, &mut level).unwrap(), 51);
+            println!("dwt2 {:6} {:13} {ms:.4} ms", w.name(), b.name());
+        }
+    }
+}
