@@ -28,6 +28,14 @@
 //!
 //! The diagonal detail is not used: it responds to corners and checkerboards, not to the
 //! edge gradient, and adds noise. Boundaries are mirrored (PyWavelets' `'symmetric'`).
+//!
+//! # How it is fast
+//! For Haar (the default) every level's details are box differences, read in six lookups
+//! from one integral image of the mirror-padded input (see the wavelet module's box-sum
+//! Haar), fused row by row with the scale combination: one pass over the input, one
+//! over the output. (At the outermost `2^(levels)` pixels this mirrors the image rather
+//! than each level's approximation; elsewhere it equals the separable engine.) The other
+//! wavelets run the separable à trous engine, one plane pass per level.
 //! With the Haar wavelet at level 1 the filters are 2×2 differences centred half a pixel
 //! right of and below each pixel; deeper levels are centred on that same point.
 
@@ -35,7 +43,7 @@ use crate::edges::EdgeMap;
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::wavelet::Wavelet;
-use crate::wavelet::edge_support::{correlate_column, correlate_row, edge_filters};
+use crate::wavelet::edge_support::{IntegralImage, correlate_column, correlate_row, edge_filters};
 
 /// The deepest level the detector goes to (a hole of 128 pixels).
 pub const MAX_EDGE_LEVEL: usize = 8;
@@ -93,6 +101,8 @@ pub struct WaveletEdgeWorkspace {
     product: Plane<f32>,
     row_gx: Vec<f32>,
     row_gy: Vec<f32>,
+    row_p: Vec<f32>,
+    integral: IntegralImage,
 }
 
 impl Default for WaveletEdgeWorkspace {
@@ -111,6 +121,8 @@ impl WaveletEdgeWorkspace {
             product: Plane::new(0, 0),
             row_gx: Vec::new(),
             row_gy: Vec::new(),
+            row_p: Vec::new(),
+            integral: IntegralImage::default(),
         }
     }
 }
@@ -160,21 +172,136 @@ pub fn wavelet_edges_into(
     if w == 0 || h == 0 {
         return Ok(());
     }
+    ws.row_gx.resize(w, 0.0);
+    ws.row_gy.resize(w, 0.0);
+    if options.wavelet == Wavelet::Haar {
+        haar_fast(input, options, ws, out);
+    } else {
+        separable(input, options, ws, out);
+    }
+    Ok(())
+}
+
+/// Squared magnitudes of one level into the running sums (`first`: assign instead).
+#[inline]
+fn accumulate(first: bool, gx: &[f32], gy: &[f32], ox: &mut [f32], oy: &mut [f32], p: &mut [f32]) {
+    let rows = gx
+        .iter()
+        .zip(gy)
+        .zip(ox.iter_mut())
+        .zip(oy.iter_mut())
+        .zip(p.iter_mut());
+    if first {
+        for ((((&gx, &gy), ox), oy), p) in rows {
+            let e = (gx * gx + gy * gy) * E_SCALE;
+            *ox = gx;
+            *oy = gy;
+            *p = if e < E_FLOOR { 0.0 } else { e };
+        }
+    } else {
+        for ((((&gx, &gy), ox), oy), p) in rows {
+            let e = (gx * gx + gy * gy) * E_SCALE;
+            *ox += gx;
+            *oy += gy;
+            *p *= if e < E_FLOOR { 0.0 } else { e };
+        }
+    }
+}
+
+/// Strength = geometric mean of the level magnitudes; gradient = mean over levels.
+#[inline]
+fn finish(levels: usize, p: &[f32], strength: &mut [f32], gx: &mut [f32], gy: &mut [f32]) {
+    let unscale = E_SCALE.recip().sqrt();
+    match levels {
+        1 => {
+            for (s, p) in strength.iter_mut().zip(p) {
+                *s = unscale * p.sqrt();
+            }
+        }
+        2 => {
+            for (s, p) in strength.iter_mut().zip(p) {
+                *s = unscale * p.sqrt().sqrt();
+            }
+        }
+        4 => {
+            for (s, p) in strength.iter_mut().zip(p) {
+                *s = unscale * p.sqrt().sqrt().sqrt();
+            }
+        }
+        n => {
+            let e = 0.5 / n as f32;
+            for (s, p) in strength.iter_mut().zip(p) {
+                *s = unscale * p.powf(e);
+            }
+        }
+    }
+    if levels > 1 {
+        let inv = 1.0 / levels as f32;
+        for g in gx.iter_mut() {
+            *g *= inv;
+        }
+        for g in gy.iter_mut() {
+            *g *= inv;
+        }
+    }
+}
+
+/// Haar: every level from one integral image, row by row, everything fused.
+fn haar_fast(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    ws: &mut WaveletEdgeWorkspace,
+    out: &mut EdgeMap,
+) {
+    let (w, h) = input.dims();
+    let last = options.first_level + options.levels - 1;
+    ws.integral.build(input, 1 << (last - 1));
+    let mut product = std::mem::take(&mut ws.row_p);
+    product.resize(w, 0.0);
+    for y in 0..h {
+        let (ox, oy) = (out.gx.row_mut(y), out.gy.row_mut(y));
+        for level in options.first_level..=last {
+            ws.integral
+                .details_row(level, y, &mut ws.row_gx, &mut ws.row_gy);
+            accumulate(
+                level == options.first_level,
+                &ws.row_gx,
+                &ws.row_gy,
+                ox,
+                oy,
+                &mut product,
+            );
+        }
+        finish(
+            options.levels,
+            &product,
+            out.strength.row_mut(y),
+            out.gx.row_mut(y),
+            out.gy.row_mut(y),
+        );
+    }
+    ws.row_p = product;
+}
+
+/// Any wavelet: the separable à trous engine, one plane pass per level.
+fn separable(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    ws: &mut WaveletEdgeWorkspace,
+    out: &mut EdgeMap,
+) {
+    let (w, h) = input.dims();
     fit(&mut ws.approx, w, h);
     fit(&mut ws.low_x, w, h);
     fit(&mut ws.high_x, w, h);
     fit(&mut ws.product, w, h);
-    ws.row_gx.resize(w, 0.0);
-    ws.row_gy.resize(w, 0.0);
     for (a, s) in ws.approx.data_mut().iter_mut().zip(input.data()) {
         *a = f32::from(*s);
     }
-
     let last = options.first_level + options.levels - 1;
     for level in 1..=last {
         let f = edge_filters(options.wavelet, level);
         let used = level >= options.first_level;
-        let first_used = level == options.first_level;
         for y in 0..h {
             correlate_row(ws.approx.row(y), ws.low_x.row_mut(y), f.lo.as_slice());
             if used {
@@ -185,26 +312,14 @@ pub fn wavelet_edges_into(
             if used {
                 correlate_column(&ws.high_x, y, &mut ws.row_gx, f.lo.as_slice());
                 correlate_column(&ws.low_x, y, &mut ws.row_gy, f.hi.as_slice());
-                let rows = ws
-                    .row_gx
-                    .iter()
-                    .zip(&ws.row_gy)
-                    .zip(out.gx.row_mut(y))
-                    .zip(out.gy.row_mut(y))
-                    .zip(ws.product.row_mut(y));
-                for ((((&gx, &gy), ox), oy), p) in rows {
-                    let e = (gx * gx + gy * gy) * E_SCALE;
-                    let e = if e < E_FLOOR { 0.0 } else { e };
-                    if first_used {
-                        *ox = gx;
-                        *oy = gy;
-                        *p = e;
-                    } else {
-                        *ox += gx;
-                        *oy += gy;
-                        *p *= e;
-                    }
-                }
+                accumulate(
+                    level == options.first_level,
+                    &ws.row_gx,
+                    &ws.row_gy,
+                    out.gx.row_mut(y),
+                    out.gy.row_mut(y),
+                    ws.product.row_mut(y),
+                );
             }
             if level < last {
                 // The row pass is done, so the approximation can be overwritten in place.
@@ -212,26 +327,15 @@ pub fn wavelet_edges_into(
             }
         }
     }
-
-    let inv_l = 1.0 / options.levels as f32;
-    let unscale = E_SCALE.recip().sqrt();
-    let root = |p: f32| -> f32 {
-        match options.levels {
-            1 => p.sqrt(),
-            2 => p.sqrt().sqrt(),
-            4 => p.sqrt().sqrt().sqrt(),
-            n => p.powf(0.5 / n as f32),
-        }
-    };
-    for (s, p) in out.strength.data_mut().iter_mut().zip(ws.product.data()) {
-        *s = unscale * root(*p);
+    for y in 0..h {
+        finish(
+            options.levels,
+            ws.product.row(y),
+            out.strength.row_mut(y),
+            out.gx.row_mut(y),
+            out.gy.row_mut(y),
+        );
     }
-    if options.levels > 1 {
-        for g in out.gx.data_mut().iter_mut().chain(out.gy.data_mut()) {
-            *g *= inv_l;
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -333,6 +437,42 @@ mod tests {
         };
         let (r1, r2, r3) = (ratio(1), ratio(2), ratio(3));
         assert!(r2 > 1.3 * r1 && r3 > r2, "ratios {r1} {r2} {r3}");
+    }
+
+    #[test]
+    fn haar_box_sums_equal_the_separable_engine() {
+        let img = Plane::from_fn(37, 23, |x, y| ((x * 37 + y * 91 + x * y * 7) % 256) as u8);
+        for (levels, first_level) in [(1, 1), (2, 1), (3, 1), (2, 2), (1, 3)] {
+            let opts = WaveletEdgeOptions {
+                wavelet: Wavelet::Haar,
+                levels,
+                first_level,
+            };
+            let mut ws = WaveletEdgeWorkspace::new();
+            let fast = wavelet_edges(&img, &opts).unwrap();
+            let mut slow = EdgeMap::new(37, 23);
+            ws.row_gx.resize(37, 0.0);
+            ws.row_gy.resize(37, 0.0);
+            separable(&img, &opts, &mut ws, &mut slow);
+            for (name, a, b) in [
+                ("strength", &fast.strength, &slow.strength),
+                ("gx", &fast.gx, &slow.gx),
+                ("gy", &fast.gy, &slow.gy),
+            ] {
+                // Away from the borders: the box sums mirror the image, the separable engine
+                // mirrors each level's approximation, so the outermost pixels differ.
+                let m = 1usize << (first_level + levels - 1);
+                for y in m..23 - m {
+                    for x in m..37 - m {
+                        let (p, q) = (a.get(x, y), b.get(x, y));
+                        assert!(
+                            (p - q).abs() < 1e-3,
+                            "{name} L{levels}/{first_level} ({x},{y})"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -18,6 +18,7 @@
 mod atrous;
 mod filterbank;
 mod haar2d;
+mod haar_swt;
 mod integer53;
 mod lift2d;
 mod lifting;
@@ -167,6 +168,7 @@ pub fn coeff_len(n: usize, wavelet: Wavelet, boundary: Boundary) -> usize {
 /// Undecimated (à trous) edge filters and correlation helpers for the edge detector.
 pub(crate) mod edge_support {
     pub(crate) use super::atrous::{correlate_column, correlate_row, edge_filters};
+    pub(crate) use super::haar_swt::IntegralImage;
 }
 
 #[cfg(test)]

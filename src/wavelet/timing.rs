@@ -31,6 +31,29 @@ mod tests {
                 println!("lwt2 {:6} {:13} {ms:.4} ms", w.name(), b.name());
             }
         }
+        let grey = img.map(|v| v as u8);
+        let mut ws = crate::edges::wavelet_edges::WaveletEdgeWorkspace::new();
+        let mut map = crate::edges::EdgeMap::new(0, 0);
+        for (w, levels) in [
+            (Wavelet::Haar, 1),
+            (Wavelet::Haar, 2),
+            (Wavelet::Haar, 3),
+            (Wavelet::Cdf97, 2),
+        ] {
+            let o = crate::edges::wavelet_edges::WaveletEdgeOptions {
+                wavelet: w,
+                levels,
+                first_level: 1,
+            };
+            let ms = median_ms(
+                || {
+                    crate::edges::wavelet_edges::wavelet_edges_into(&grey, &o, &mut ws, &mut map)
+                        .unwrap()
+                },
+                51,
+            );
+            println!("edges {:6} levels {levels} {ms:.4} ms", w.name());
+        }
         for w in [Wavelet::Haar, Wavelet::Db2] {
             let b = Boundary::Periodization;
             let ms = median_ms(|| dwt2_into(&img, w, b, &mut level).unwrap(), 51);
