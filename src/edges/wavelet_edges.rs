@@ -185,55 +185,55 @@ pub fn wavelet_edges_into(
 /// Squared magnitudes of one level into the running sums (`first`: assign instead).
 #[inline]
 fn accumulate(first: bool, gx: &[f32], gy: &[f32], ox: &mut [f32], oy: &mut [f32], p: &mut [f32]) {
-    let rows = gx
-        .iter()
-        .zip(gy)
-        .zip(ox.iter_mut())
-        .zip(oy.iter_mut())
-        .zip(p.iter_mut());
+    let n = gx.len();
+    let (gy, ox, oy, p) = (&gy[..n], &mut ox[..n], &mut oy[..n], &mut p[..n]);
     if first {
-        for ((((&gx, &gy), ox), oy), p) in rows {
-            let e = (gx * gx + gy * gy) * E_SCALE;
-            *ox = gx;
-            *oy = gy;
-            *p = if e < E_FLOOR { 0.0 } else { e };
+        for i in 0..n {
+            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
+            ox[i] = gx[i];
+            oy[i] = gy[i];
+            p[i] = if e < E_FLOOR { 0.0 } else { e };
         }
     } else {
-        for ((((&gx, &gy), ox), oy), p) in rows {
-            let e = (gx * gx + gy * gy) * E_SCALE;
-            *ox += gx;
-            *oy += gy;
-            *p *= if e < E_FLOOR { 0.0 } else { e };
+        for i in 0..n {
+            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
+            ox[i] += gx[i];
+            oy[i] += gy[i];
+            p[i] *= if e < E_FLOOR { 0.0 } else { e };
         }
     }
+}
+
+/// Cube root for non-negative `x` (bit-trick start, three Newton steps; vectorises).
+#[inline(always)]
+fn cbrt_fast(x: f32) -> f32 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    let mut y = f32::from_bits(x.to_bits() / 3 + 0x2a51_37a0);
+    for _ in 0..3 {
+        y = (2.0 * y + x / (y * y)) * (1.0 / 3.0);
+    }
+    y
 }
 
 /// Strength = geometric mean of the level magnitudes; gradient = mean over levels.
 #[inline]
 fn finish(levels: usize, p: &[f32], strength: &mut [f32], gx: &mut [f32], gy: &mut [f32]) {
     let unscale = E_SCALE.recip().sqrt();
+    // p is a product of `levels` squared magnitudes: strength = p^(1 / (2 levels)).
+    fn apply(strength: &mut [f32], p: &[f32], unscale: f32, root: impl Fn(f32) -> f32) {
+        for (s, p) in strength.iter_mut().zip(p) {
+            *s = unscale * root(*p);
+        }
+    }
     match levels {
-        1 => {
-            for (s, p) in strength.iter_mut().zip(p) {
-                *s = unscale * p.sqrt();
-            }
-        }
-        2 => {
-            for (s, p) in strength.iter_mut().zip(p) {
-                *s = unscale * p.sqrt().sqrt();
-            }
-        }
-        4 => {
-            for (s, p) in strength.iter_mut().zip(p) {
-                *s = unscale * p.sqrt().sqrt().sqrt();
-            }
-        }
-        n => {
-            let e = 0.5 / n as f32;
-            for (s, p) in strength.iter_mut().zip(p) {
-                *s = unscale * p.powf(e);
-            }
-        }
+        1 => apply(strength, p, unscale, |p| p.sqrt()),
+        2 => apply(strength, p, unscale, |p| p.sqrt().sqrt()),
+        3 => apply(strength, p, unscale, |p| cbrt_fast(p).sqrt()),
+        4 => apply(strength, p, unscale, |p| p.sqrt().sqrt().sqrt()),
+        6 => apply(strength, p, unscale, |p| cbrt_fast(p).sqrt().sqrt()),
+        n => apply(strength, p, unscale, |p| p.powf(0.5 / n as f32)),
     }
     if levels > 1 {
         let inv = 1.0 / levels as f32;
@@ -485,6 +485,16 @@ mod tests {
         assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
         wavelet_edges_into(&img, &opts, &mut ws, &mut map).unwrap();
         assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
+    }
+
+    #[test]
+    fn fast_cube_root_is_accurate() {
+        for i in 0..2000 {
+            let x = (i as f32 * 0.37).powi(3) * 1e-3;
+            let want = x.cbrt();
+            assert!((cbrt_fast(x) - want).abs() <= 1e-5 * want.max(1e-3), "{x}");
+        }
+        assert_eq!(cbrt_fast(0.0), 0.0);
     }
 
     #[test]

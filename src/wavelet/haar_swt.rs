@@ -69,24 +69,34 @@ impl IntegralImage {
         // Horizontal gradient: column lines x-h+1, x+1, x+h+1 (+m); row lines y-h+1, y+h+1.
         let (top, bottom) = (row(y + m + 1 - h), row(y + m + 1 + h));
         let (cl, cm, cr) = (m + 1 - h, m + 1, m + 1 + h);
-        for (x, g) in gx.iter_mut().enumerate() {
-            let b = bottom[x + cr]
-                .wrapping_sub(bottom[x + cm].wrapping_mul(2))
-                .wrapping_add(bottom[x + cl]);
-            let t = top[x + cr]
-                .wrapping_sub(top[x + cm].wrapping_mul(2))
-                .wrapping_add(top[x + cl]);
-            *g = b.wrapping_sub(t) as i32 as f32 * scale;
+        let (bl, bm, br) = (
+            &bottom[cl..cl + w],
+            &bottom[cm..cm + w],
+            &bottom[cr..cr + w],
+        );
+        let (tl, tm, tr) = (&top[cl..cl + w], &top[cm..cm + w], &top[cr..cr + w]);
+        let gx = &mut gx[..w];
+        for x in 0..w {
+            let b = br[x]
+                .wrapping_sub(bm[x].wrapping_mul(2))
+                .wrapping_add(bl[x]);
+            let t = tr[x]
+                .wrapping_sub(tm[x].wrapping_mul(2))
+                .wrapping_add(tl[x]);
+            gx[x] = b.wrapping_sub(t) as i32 as f32 * scale;
         }
         // Vertical gradient: row lines y-h+1, y+1, y+h+1; column lines x-h+1, x+h+1.
         let (r0, r1, r2) = (row(y + m + 1 - h), row(y + m + 1), row(y + m + 1 + h));
         let (c0, c1) = (m + 1 - h, m + 1 + h);
-        for (x, g) in gy.iter_mut().enumerate().take(w) {
-            let d = |r: &[u32]| r[x + c1].wrapping_sub(r[x + c0]);
-            let v = d(r2)
-                .wrapping_sub(d(r1).wrapping_mul(2))
-                .wrapping_add(d(r0));
-            *g = v as i32 as f32 * scale;
+        let (a0, b0) = (&r0[c0..c0 + w], &r0[c1..c1 + w]);
+        let (a1, b1) = (&r1[c0..c0 + w], &r1[c1..c1 + w]);
+        let (a2, b2) = (&r2[c0..c0 + w], &r2[c1..c1 + w]);
+        let gy = &mut gy[..w];
+        for x in 0..w {
+            let d0 = b0[x].wrapping_sub(a0[x]);
+            let d1 = b1[x].wrapping_sub(a1[x]);
+            let d2 = b2[x].wrapping_sub(a2[x]);
+            gy[x] = d2.wrapping_sub(d1.wrapping_mul(2)).wrapping_add(d0) as i32 as f32 * scale;
         }
     }
 }
