@@ -15,7 +15,7 @@
 //! both).
 
 use crate::edges::gaussian::{BlurScratch, GaussianKernel, Reach, blur_u8_into};
-use crate::edges::hysteresis::{ThresholdChoice, Thresholds, hysteresis_into};
+use crate::edges::hysteresis::{HysteresisScratch, ThresholdChoice, Thresholds, hysteresis_with};
 use crate::edges::nms::non_max_suppression_into;
 use crate::edges::sobel::{GradientOptions, GradientScratch, sobel_into};
 use crate::edges::{EdgeMap, Norm};
@@ -58,6 +58,7 @@ pub struct CannyScratch {
     blurred: Plane<u8>,
     gradient: GradientScratch,
     map: EdgeMap,
+    hysteresis: HysteresisScratch,
     thinned: Plane<f32>,
 }
 
@@ -68,6 +69,7 @@ impl Default for CannyScratch {
             blurred: Plane::new(0, 0),
             gradient: GradientScratch::default(),
             map: EdgeMap::new(0, 0),
+            hysteresis: HysteresisScratch::default(),
             thinned: Plane::new(0, 0),
         }
     }
@@ -140,7 +142,7 @@ impl Canny {
         non_max_suppression_into(&map, &mut scratch.thinned);
         scratch.map = map;
         let thresholds = self.options.thresholds.resolve(&scratch.thinned);
-        hysteresis_into(&scratch.thinned, thresholds, out);
+        hysteresis_with(&scratch.thinned, thresholds, &mut scratch.hysteresis, out);
         thresholds
     }
 }

@@ -90,6 +90,16 @@ impl Default for BlurScratch {
     }
 }
 
+/// imageproc's `Clamp<f32> for u8`: 0 at or below 0 (and for NaN), 255 at or above 255,
+/// truncation between; written so that it vectorises (clamp, then an `i32` conversion).
+#[inline(always)]
+fn to_u8(a: f32) -> u8 {
+    // Not `clamp`: it keeps NaN, which must map to 0 here; `max` drops it.
+    #[allow(clippy::manual_clamp)]
+    let clamped = a.max(0.0).min(255.0);
+    clamped as i32 as u8
+}
+
 /// One horizontal pass: `out[x] = Σ_i taps[i] · row[clamp(x + i − r)]`, accumulated in order.
 #[inline(always)]
 fn horizontal_row<T: Copy>(row: &[T], taps: &[f32], padded: &mut Vec<f32>, out: &mut [f32])
@@ -152,13 +162,13 @@ pub fn blur_u8_into(
     for y in 0..h {
         horizontal_row(input.row(y), taps, padded, acc);
         for (o, &a) in horizontal_u8.row_mut(y).iter_mut().zip(acc.iter()) {
-            *o = a as u8; // saturating truncation, NaN → 0: imageproc's Clamp<f32> for u8
+            *o = to_u8(a);
         }
     }
     for y in 0..h {
         vertical_row(horizontal_u8, y, taps, acc);
         for (o, &a) in out.row_mut(y).iter_mut().zip(acc.iter()) {
-            *o = a as u8;
+            *o = to_u8(a);
         }
     }
 }

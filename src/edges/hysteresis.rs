@@ -114,30 +114,44 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
     } else {
         options.low_ratio.clamp(0.0, 1.0)
     };
-    let positive = |v: f32| v > 0.0 && v.is_finite();
-    let max = thinned
-        .data()
-        .iter()
-        .copied()
-        .filter(|&v| positive(v))
-        .fold(0.0f32, f32::max);
+    // Branch-free passes: thinned maps are mostly zeros in unpredictable places.
+    let max = thinned.data().iter().fold(
+        0.0f32,
+        |m, &v| {
+            if v > m && v < f32::INFINITY { v } else { m }
+        },
+    );
     if max <= 0.0 {
         return Thresholds {
             low: f32::INFINITY,
             high: f32::INFINITY,
         };
     }
-    let mut histogram = [0u32; HISTOGRAM_BINS];
+    // Slot 0 collects the pixels that do not count (zero, negative, NaN, infinite); slot
+    // b + 1 is bin b. Four interleaved tables break the store-to-load chains of runs of
+    // equal bins.
+    let mut tables = vec![[0u32; HISTOGRAM_BINS + 1]; 4];
     let scale = HISTOGRAM_BINS as f32 / max;
-    let mut count = 0u64;
-    for &v in thinned.data() {
-        if positive(v) {
-            // v <= max so the index is at most HISTOGRAM_BINS; the min folds max into the top bin.
-            let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1);
-            histogram[bin] += 1;
-            count += 1;
+    let mut chunks = thinned.data().chunks_exact(4);
+    let slot = |v: f32| {
+        let counts = v > 0.0 && v <= max;
+        // v <= max so v · scale <= HISTOGRAM_BINS; the min folds the maximum into the top bin.
+        let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1) + 1;
+        if counts { bin } else { 0 }
+    };
+    for c in &mut chunks {
+        for (table, &v) in tables.iter_mut().zip(c) {
+            table[slot(v)] += 1;
         }
     }
+    for &v in chunks.remainder() {
+        tables[0][slot(v)] += 1;
+    }
+    let mut histogram = [0u32; HISTOGRAM_BINS];
+    for (b, h) in histogram.iter_mut().enumerate() {
+        *h = tables.iter().map(|t| t[b + 1]).sum();
+    }
+    let count: u64 = histogram.iter().map(|&n| u64::from(n)).sum();
     let target = (quantile as f64 * count as f64).ceil().max(1.0) as u64;
     let mut cumulative = 0u64;
     let mut bin = HISTOGRAM_BINS - 1;
@@ -172,38 +186,79 @@ pub fn hysteresis(thinned: &Plane<f32>, t: Thresholds) -> Plane<u8> {
     hysteresis_into(thinned, t, &mut out);
     out
 }
-
 /// [`hysteresis`] writing into `out`, resized to the input's size (its allocation is reused).
 pub fn hysteresis_into(thinned: &Plane<f32>, t: Thresholds, out: &mut Plane<u8>) {
+    hysteresis_with(thinned, t, &mut HysteresisScratch::default(), out);
+}
+
+/// Reusable buffers of [`hysteresis_with`] (a padded class map and the tracking stack).
+#[derive(Clone, Debug, Default)]
+pub struct HysteresisScratch {
+    classes: Vec<u8>,
+    stack: Vec<usize>,
+}
+
+/// Class of a pixel in the padded map of [`hysteresis_with`].
+const BELOW: u8 = 0;
+const WEAK: u8 = 1;
+const STRONG: u8 = 2;
+const EDGE: u8 = 3;
+
+/// [`hysteresis_into`] with caller-kept scratch buffers (no allocation once warmed up).
+///
+/// As OpenCV does: one branch-free pass classifies every pixel (below, weak, strong) into a
+/// map with a one-pixel border of "below", so that tracking needs no bounds tests; then every
+/// strong pixel not yet reached starts a depth-first walk over weak and strong 8-neighbours;
+/// a last branch-free pass writes 255 where the walk went.
+pub fn hysteresis_with(
+    thinned: &Plane<f32>,
+    t: Thresholds,
+    scratch: &mut HysteresisScratch,
+    out: &mut Plane<u8>,
+) {
     let (w, h) = thinned.dims();
     out.reshape(w, h, 0);
+    if w == 0 || h == 0 {
+        return;
+    }
     let high = t.high;
     let low = if t.low > t.high { t.high } else { t.low };
-    let s = thinned.data();
-    let o = out.data_mut();
-    let mut stack: Vec<usize> = Vec::new();
-    for seed in 0..s.len() {
-        let strong = s[seed] >= high;
-        if !strong || o[seed] != 0 {
+    let pw = w + 2;
+    let classes = &mut scratch.classes;
+    classes.clear();
+    classes.resize(pw * (h + 2), BELOW);
+    for y in 0..h {
+        let row = &mut classes[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
+        for (c, &v) in row.iter_mut().zip(thinned.row(y)) {
+            let weak = if v >= low { WEAK } else { BELOW };
+            *c = if v >= high { STRONG } else { weak };
+        }
+    }
+    let offsets = [1, pw - 1, pw, pw + 1];
+    let stack = &mut scratch.stack;
+    stack.clear();
+    for seed in pw..pw * (h + 1) {
+        if classes[seed] != STRONG {
             continue;
         }
-        o[seed] = 255;
+        classes[seed] = EDGE;
         stack.push(seed);
         while let Some(i) = stack.pop() {
-            let (x, y) = (i % w, i / w);
-            let x0 = x.saturating_sub(1);
-            let x1 = (x + 1).min(w - 1);
-            let y0 = y.saturating_sub(1);
-            let y1 = (y + 1).min(h - 1);
-            for ny in y0..=y1 {
-                let row = ny * w;
-                for j in row + x0..=row + x1 {
-                    if o[j] == 0 && s[j] >= low {
-                        o[j] = 255;
+            // The border is BELOW, so i ± offset stays inside the padded map.
+            for off in offsets {
+                for j in [i + off, i - off] {
+                    if classes[j] == WEAK || classes[j] == STRONG {
+                        classes[j] = EDGE;
                         stack.push(j);
                     }
                 }
             }
+        }
+    }
+    for y in 0..h {
+        let row = &classes[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
+        for (o, &c) in out.row_mut(y).iter_mut().zip(row) {
+            *o = if c == EDGE { 255 } else { 0 };
         }
     }
 }

@@ -12,7 +12,7 @@
 
 use crate::edges::EdgeMap;
 use crate::edges::gaussian::{BlurScratch, GaussianKernel, Reach, blur_f32_into};
-use crate::edges::hysteresis::{ThresholdChoice, Thresholds, hysteresis_into};
+use crate::edges::hysteresis::{HysteresisScratch, ThresholdChoice, Thresholds, hysteresis_with};
 use crate::error::Result;
 use crate::plane::Plane;
 
@@ -48,6 +48,7 @@ pub struct LogScratch {
     smoothed: Plane<f32>,
     laplacian: Plane<f32>,
     map: EdgeMap,
+    hysteresis: HysteresisScratch,
 }
 
 impl Default for LogScratch {
@@ -57,6 +58,7 @@ impl Default for LogScratch {
             smoothed: Plane::new(0, 0),
             laplacian: Plane::new(0, 0),
             map: EdgeMap::new(0, 0),
+            hysteresis: HysteresisScratch::default(),
         }
     }
 }
@@ -129,7 +131,7 @@ impl LogDetector {
         let mut map = std::mem::replace(&mut scratch.map, EdgeMap::new(0, 0));
         self.edge_map_into(input, scratch, &mut map);
         let thresholds = self.options.thresholds.resolve(&map.strength);
-        hysteresis_into(&map.strength, thresholds, out);
+        hysteresis_with(&map.strength, thresholds, &mut scratch.hysteresis, out);
         scratch.map = map;
         thresholds
     }

@@ -81,34 +81,38 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
         return;
     }
     let s = map.strength.data();
+    // Flat-index offsets of the forward neighbour per sector; the backward one is the negative.
+    let (east, south, south_east, south_west) = (1, w, w + 1, w - 1);
     for y in 1..h - 1 {
-        let gx_row = map.gx.row(y);
-        let gy_row = map.gy.row(y);
-        let up = &s[(y - 1) * w..y * w];
-        let mid = &s[y * w..(y + 1) * w];
-        let down = &s[(y + 1) * w..(y + 2) * w];
-        let out_row = out.row_mut(y);
-        for x in 1..w - 1 {
-            let v = mid[x];
-            if v <= 0.0 {
-                continue; // zero (or negative/NaN) strength never survives as an edge
-            }
-            let (gx, gy) = (gx_row[x], gy_row[x]);
+        let gx_row = &map.gx.row(y)[1..w - 1];
+        let gy_row = &map.gy.row(y)[1..w - 1];
+        let out_row = &mut out.row_mut(y)[1..w - 1];
+        // Branch-free: on natural images almost every pixel has some strength and the sector
+        // is unpredictable, so selects beat branches by a wide margin.
+        for (k, ((o, &gx), &gy)) in out_row.iter_mut().zip(gx_row).zip(gy_row).enumerate() {
+            let i = y * w + 1 + k;
             let (ax, ay) = (gx.abs(), gy.abs());
             // A zero gradient counts as horizontal, as atan2(0, 0) = 0 does.
-            let (n1, n2) = if ay < TAN_22_5 * ax || ay == 0.0 {
-                (mid[x - 1], mid[x + 1])
-            } else if ay > TAN_67_5 * ax {
-                (up[x], down[x])
-            } else if (gx > 0.0) == (gy > 0.0) {
-                // Gradient towards down-right (y grows downwards) or up-left.
-                (down[x + 1], up[x - 1])
+            let horizontal = ay < TAN_22_5 * ax || ay == 0.0;
+            let vertical = ay > TAN_67_5 * ax;
+            // Same signs: gradient towards down-right (y grows downwards) or up-left.
+            let same_sign = (gx > 0.0) == (gy > 0.0);
+            let diagonal = if same_sign { south_east } else { south_west };
+            let off = if horizontal {
+                east
+            } else if vertical {
+                south
             } else {
-                (down[x - 1], up[x + 1])
+                diagonal
             };
-            if v >= n1 && v >= n2 {
-                out_row[x] = v;
-            }
+            let v = s[i];
+            let (n1, n2) = (s[i + off], s[i - off]);
+            // Zero, negative or NaN strength never survives.
+            *o = if v > 0.0 && v >= n1 && v >= n2 {
+                v
+            } else {
+                0.0
+            };
         }
     }
 }

@@ -242,18 +242,40 @@ fn real_image_gives_plausible_edge_densities() {
     }
 }
 
-/// Minimum and median of `repeat` timings of `f`, in ms (the minimum is the figure to trust
-/// on a shared, loaded machine: preemption only ever adds time).
+/// CPU time this thread has run, in ns (`CLOCK_THREAD_CPUTIME_ID`), so that timings on a
+/// shared, loaded machine do not count the time other processes took.
+fn thread_cpu_ns() -> Option<u64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
+}
+
+/// Minimum wall time and median thread CPU time of `repeat` runs of `f`, in ms (the CPU
+/// median falls back to the wall median where schedstat is missing).
 fn median_ms(repeat: usize, mut f: impl FnMut()) -> (f64, f64) {
-    let mut times: Vec<f64> = (0..repeat)
-        .map(|_| {
-            let t = std::time::Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    (times[0], times[repeat / 2])
+    let mut wall = Vec::with_capacity(repeat);
+    let mut cpu = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let c0 = thread_cpu_ns();
+        let t = std::time::Instant::now();
+        f();
+        wall.push(t.elapsed().as_secs_f64() * 1e3);
+        if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
+            cpu.push((b - a) as f64 / 1e6);
+        }
+    }
+    wall.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
+    let cpu_median = if cpu.len() == repeat {
+        cpu[repeat / 2]
+    } else {
+        wall[repeat / 2]
+    };
+    (wall[0], cpu_median)
 }
 
 /// Speed at 640×480, one thread. Run with
@@ -280,7 +302,7 @@ fn timing_640x480() {
     let mut bin = Plane::new(0, 0);
     let options = GradientOptions::default();
     let report = |name: &str, (min, median): (f64, f64)| {
-        println!("{name:<28} min {min:8.3} ms   median {median:8.3} ms")
+        println!("{name:<28} wall min {min:8.3} ms   cpu median {median:8.3} ms")
     };
     report(
         "sobel dx+dy (i16)",
@@ -323,10 +345,11 @@ fn timing_640x480() {
             )));
         }),
     );
+    let mut hs = wavegate::edges::hysteresis::HysteresisScratch::default();
     report(
         "hysteresis",
         median_ms(repeat, || {
-            wavegate::edges::hysteresis::hysteresis_into(black_box(&thin), t, &mut bin)
+            wavegate::edges::hysteresis::hysteresis_with(black_box(&thin), t, &mut hs, &mut bin)
         }),
     );
     let canny = Canny::new(&CannyOptions::default()).unwrap();
