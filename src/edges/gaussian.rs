@@ -73,8 +73,7 @@ impl GaussianKernel {
 /// Reusable buffers for the blurs.
 #[derive(Clone, Debug)]
 pub struct BlurScratch {
-    padded: Vec<f32>,
-    acc: Vec<f32>,
+    lines: LineBuffers,
     horizontal_u8: Plane<u8>,
     horizontal_f32: Plane<f32>,
 }
@@ -82,12 +81,18 @@ pub struct BlurScratch {
 impl Default for BlurScratch {
     fn default() -> Self {
         BlurScratch {
-            padded: Vec::new(),
-            acc: Vec::new(),
+            lines: LineBuffers::default(),
             horizontal_u8: Plane::new(0, 0),
             horizontal_f32: Plane::new(0, 0),
         }
     }
+}
+
+/// One padded input row and one accumulator row.
+#[derive(Clone, Debug, Default)]
+struct LineBuffers {
+    padded: Vec<f32>,
+    acc: Vec<f32>,
 }
 
 /// imageproc's `Clamp<f32> for u8`: 0 at or below 0 (and for NaN), 255 at or above 255,
@@ -100,41 +105,142 @@ fn to_u8(a: f32) -> u8 {
     clamped as i32 as u8
 }
 
-/// One horizontal pass: `out[x] = Σ_i taps[i] · row[clamp(x + i − r)]`, accumulated in order.
+/// Which machine code runs the blur passes. Both give bit-identical results (the same `f32`
+/// operations in the same order; no fused multiply-add).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CodePath {
+    /// AVX2 when the CPU has it (checked at run time), else portable.
+    #[default]
+    Auto,
+    /// Portable code for the build target only (for comparisons and benchmarks).
+    Portable,
+}
+
+/// `out[x] = store(Σ_i src(i)[x] · taps[i])`, summed in tap order from 0.0 as imageproc does,
+/// with the tap count `N` known at compile time so that the sum stays in registers and the
+/// loop over `x` vectorises.
 #[inline(always)]
-fn horizontal_row<T: Copy>(row: &[T], taps: &[f32], padded: &mut Vec<f32>, out: &mut [f32])
-where
+fn combine_fixed<'a, T: Copy + 'a, U, const N: usize>(
+    src: impl Fn(usize) -> &'a [T],
+    taps: &[f32],
+    out: &mut [U],
+    store: impl Fn(f32) -> U,
+) where
     f32: From<T>,
 {
-    let w = row.len();
-    let r = taps.len() / 2;
-    padded.clear();
-    let (first, last) = (f32::from(row[0]), f32::from(row[w - 1]));
-    padded.extend(std::iter::repeat_n(first, r));
-    padded.extend(row.iter().map(|&v| f32::from(v)));
-    padded.extend(std::iter::repeat_n(last, r));
-    out.fill(0.0);
-    for (i, &k) in taps.iter().enumerate() {
-        for (o, &p) in out.iter_mut().zip(&padded[i..i + w]) {
-            *o += p * k;
+    let w = out.len();
+    let rows: [&[T]; N] = std::array::from_fn(|i| &src(i)[..w]);
+    let k: [f32; N] = std::array::from_fn(|i| taps[i]);
+    for (x, o) in out.iter_mut().enumerate() {
+        let mut acc = 0.0f32;
+        for i in 0..N {
+            acc += f32::from(rows[i][x]) * k[i];
+        }
+        *o = store(acc);
+    }
+}
+
+/// [`combine_fixed`] for any tap count: the common ones unrolled, others through `acc`.
+#[inline(always)]
+fn combine<'a, T: Copy + 'a, U>(
+    src: impl Fn(usize) -> &'a [T],
+    taps: &[f32],
+    acc: &mut Vec<f32>,
+    out: &mut [U],
+    store: impl Fn(f32) -> U,
+) where
+    f32: From<T>,
+{
+    match taps.len() {
+        3 => combine_fixed::<T, U, 3>(src, taps, out, store),
+        5 => combine_fixed::<T, U, 5>(src, taps, out, store),
+        7 => combine_fixed::<T, U, 7>(src, taps, out, store),
+        9 => combine_fixed::<T, U, 9>(src, taps, out, store),
+        11 => combine_fixed::<T, U, 11>(src, taps, out, store),
+        13 => combine_fixed::<T, U, 13>(src, taps, out, store),
+        _ => {
+            acc.clear();
+            acc.resize(out.len(), 0.0);
+            for (i, &k) in taps.iter().enumerate() {
+                for (a, &p) in acc.iter_mut().zip(src(i)) {
+                    *a += f32::from(p) * k;
+                }
+            }
+            for (o, &a) in out.iter_mut().zip(acc.iter()) {
+                *o = store(a);
+            }
         }
     }
 }
 
-/// One vertical pass for output row `y`, from the rows of `src`, into `acc`.
+/// Both passes of a blur from `input` to `out` through the intermediate plane `mid`
+/// (all `w × h`, `w, h > 0`): horizontal with replicated ends via `padded`, then vertical with
+/// replicated rows.
 #[inline(always)]
-fn vertical_row<T: Copy>(src: &Plane<T>, y: usize, taps: &[f32], acc: &mut [f32])
-where
-    f32: From<T>,
+fn blur_passes<M: Copy, O>(
+    input: &Plane<u8>,
+    taps: &[f32],
+    lines: &mut LineBuffers,
+    mid: &mut Plane<M>,
+    out: &mut Plane<O>,
+    to_mid: impl Fn(f32) -> M + Copy,
+    to_out: impl Fn(f32) -> O + Copy,
+) where
+    f32: From<M>,
+    O: Copy,
 {
-    let h = src.height();
+    let (w, h) = input.dims();
     let r = taps.len() / 2;
-    acc.fill(0.0);
-    for (i, &k) in taps.iter().enumerate() {
-        let yy = (y + i).saturating_sub(r).min(h - 1);
-        for (a, &p) in acc.iter_mut().zip(src.row(yy)) {
-            *a += f32::from(p) * k;
-        }
+    let LineBuffers { padded, acc } = lines;
+    for y in 0..h {
+        let row = input.row(y);
+        padded.clear();
+        let widen = <f32 as From<u8>>::from;
+        padded.extend(std::iter::repeat_n(widen(row[0]), r));
+        padded.extend(row.iter().map(|&v| widen(v)));
+        padded.extend(std::iter::repeat_n(widen(row[w - 1]), r));
+        let p: &[f32] = padded;
+        combine::<f32, M>(|i| &p[i..i + w], taps, acc, mid.row_mut(y), to_mid);
+    }
+    let mid: &Plane<M> = mid;
+    for y in 0..h {
+        let src = |i: usize| mid.row((y + i).saturating_sub(r).min(h - 1));
+        combine::<M, O>(src, taps, acc, out.row_mut(y), to_out);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blur_u8_avx2(input: &Plane<u8>, taps: &[f32], scratch: &mut BlurScratch, out: &mut Plane<u8>) {
+    let BlurScratch {
+        lines,
+        horizontal_u8,
+        ..
+    } = scratch;
+    blur_passes(input, taps, lines, horizontal_u8, out, to_u8, to_u8);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blur_f32_avx2(input: &Plane<u8>, taps: &[f32], scratch: &mut BlurScratch, out: &mut Plane<f32>) {
+    let BlurScratch {
+        lines,
+        horizontal_f32,
+        ..
+    } = scratch;
+    blur_passes(input, taps, lines, horizontal_f32, out, |v| v, |v| v);
+}
+
+/// Whether to take the AVX2 code.
+fn use_avx2(path: CodePath) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        path == CodePath::Auto && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = path;
+        false
     }
 }
 
@@ -145,32 +251,39 @@ pub fn blur_u8_into(
     scratch: &mut BlurScratch,
     out: &mut Plane<u8>,
 ) {
+    blur_u8_with(input, kernel, CodePath::Auto, scratch, out);
+}
+
+/// [`blur_u8_into`] on a chosen [`CodePath`].
+pub fn blur_u8_with(
+    input: &Plane<u8>,
+    kernel: &GaussianKernel,
+    path: CodePath,
+    scratch: &mut BlurScratch,
+    out: &mut Plane<u8>,
+) {
     let (w, h) = input.dims();
-    out.reshape(w, h, 0);
+    crate::edges::fit(out, w, h, 0);
+    crate::edges::fit(&mut scratch.horizontal_u8, w, h, 0);
     if w == 0 || h == 0 {
         return;
     }
     let taps = kernel.taps();
+    if use_avx2(path) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: use_avx2 checked at run time that this CPU has AVX2. Measured gain: see
+        // the classical timing test (portable vs auto blur lines).
+        unsafe {
+            blur_u8_avx2(input, taps, scratch, out)
+        };
+        return;
+    }
     let BlurScratch {
-        padded,
-        acc,
+        lines,
         horizontal_u8,
         ..
     } = scratch;
-    acc.resize(w, 0.0);
-    horizontal_u8.reshape(w, h, 0);
-    for y in 0..h {
-        horizontal_row(input.row(y), taps, padded, acc);
-        for (o, &a) in horizontal_u8.row_mut(y).iter_mut().zip(acc.iter()) {
-            *o = to_u8(a);
-        }
-    }
-    for y in 0..h {
-        vertical_row(horizontal_u8, y, taps, acc);
-        for (o, &a) in out.row_mut(y).iter_mut().zip(acc.iter()) {
-            *o = to_u8(a);
-        }
-    }
+    blur_passes(input, taps, lines, horizontal_u8, out, to_u8, to_u8);
 }
 
 /// Blurs `input` into `out` (resized) keeping `f32` precision.
@@ -180,24 +293,38 @@ pub fn blur_f32_into(
     scratch: &mut BlurScratch,
     out: &mut Plane<f32>,
 ) {
+    blur_f32_with(input, kernel, CodePath::Auto, scratch, out);
+}
+
+/// [`blur_f32_into`] on a chosen [`CodePath`].
+pub fn blur_f32_with(
+    input: &Plane<u8>,
+    kernel: &GaussianKernel,
+    path: CodePath,
+    scratch: &mut BlurScratch,
+    out: &mut Plane<f32>,
+) {
     let (w, h) = input.dims();
-    out.reshape(w, h, 0.0);
+    crate::edges::fit(out, w, h, 0.0);
+    crate::edges::fit(&mut scratch.horizontal_f32, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }
     let taps = kernel.taps();
+    if use_avx2(path) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: use_avx2 checked at run time that this CPU has AVX2.
+        unsafe {
+            blur_f32_avx2(input, taps, scratch, out)
+        };
+        return;
+    }
     let BlurScratch {
-        padded,
+        lines,
         horizontal_f32,
         ..
     } = scratch;
-    horizontal_f32.reshape(w, h, 0.0);
-    for y in 0..h {
-        horizontal_row(input.row(y), taps, padded, horizontal_f32.row_mut(y));
-    }
-    for y in 0..h {
-        vertical_row(horizontal_f32, y, taps, out.row_mut(y));
-    }
+    blur_passes(input, taps, lines, horizontal_f32, out, |v| v, |v| v);
 }
 
 #[cfg(test)]
@@ -266,6 +393,27 @@ mod tests {
                 let d = b - f32::from(a);
                 assert!((-1e-3..2.001).contains(&d), "{a} vs {b}");
             }
+        }
+    }
+
+    #[test]
+    fn avx2_and_portable_paths_are_bit_identical() {
+        let mut state = 21u32;
+        let img = Plane::from_fn(67, 23, |_, _| {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 24) as u8
+        });
+        for sigma in [0.5, 1.4, 2.0, 3.5] {
+            let k = GaussianKernel::new(sigma, Reach::ThreeSigma).unwrap();
+            let mut scratch = BlurScratch::default();
+            let (mut a, mut b) = (Plane::new(0, 0), Plane::new(0, 0));
+            blur_u8_with(&img, &k, CodePath::Auto, &mut scratch, &mut a);
+            blur_u8_with(&img, &k, CodePath::Portable, &mut scratch, &mut b);
+            assert_eq!(a, b);
+            let (mut a, mut b) = (Plane::new(0, 0), Plane::new(0, 0));
+            blur_f32_with(&img, &k, CodePath::Auto, &mut scratch, &mut a);
+            blur_f32_with(&img, &k, CodePath::Portable, &mut scratch, &mut b);
+            assert_eq!(a, b);
         }
     }
 

@@ -115,12 +115,7 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
         options.low_ratio.clamp(0.0, 1.0)
     };
     // Branch-free passes: thinned maps are mostly zeros in unpredictable places.
-    let max = thinned.data().iter().fold(
-        0.0f32,
-        |m, &v| {
-            if v > m && v < f32::INFINITY { v } else { m }
-        },
-    );
+    let max = finite_max(thinned.data());
     if max <= 0.0 {
         return Thresholds {
             low: f32::INFINITY,
@@ -166,6 +161,31 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
     Thresholds {
         low: ratio * high,
         high,
+    }
+}
+
+/// The largest finite sample (0 if none is positive), in eight lanes so that it vectorises.
+fn finite_max(data: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let mut chunks = data.chunks_exact(8);
+    for c in &mut chunks {
+        for (m, &v) in lanes.iter_mut().zip(c) {
+            // `v > m` is false for NaN, so NaN never wins; infinities are dropped below.
+            *m = if v > *m { v } else { *m };
+        }
+    }
+    let max = lanes
+        .iter()
+        .chain(chunks.remainder())
+        .fold(0.0f32, |m, &v| if v > m { v } else { m });
+    if max < f32::INFINITY {
+        max
+    } else {
+        // Rare: an infinite strength; take the slow filtered pass.
+        data.iter().fold(
+            0.0f32,
+            |m, &v| if v > m && v < f32::INFINITY { v } else { m },
+        )
     }
 }
 
@@ -217,7 +237,7 @@ pub fn hysteresis_with(
     out: &mut Plane<u8>,
 ) {
     let (w, h) = thinned.dims();
-    out.reshape(w, h, 0);
+    crate::edges::fit(out, w, h, 0);
     if w == 0 || h == 0 {
         return;
     }
@@ -434,6 +454,18 @@ mod tests {
         // Fraction of nonzero pixels below high is close to the requested quantile.
         let below = nonzero.iter().filter(|&&v| v < t.high).count() as f32 / nonzero.len() as f32;
         assert!((below - 0.8).abs() < 0.01, "{below}");
+    }
+
+    #[test]
+    fn infinite_and_nan_strengths_are_ignored_by_auto_thresholds() {
+        let mut s = Plane::from_fn(9, 7, |x, y| (x + y) as f32);
+        s.set(3, 3, f32::INFINITY);
+        s.set(4, 4, f32::NAN);
+        let t = auto_thresholds(&s);
+        assert!(
+            t.high.is_finite() && t.high <= 14.0 + 14.0 / 1024.0,
+            "{t:?}"
+        );
     }
 
     #[test]

@@ -173,7 +173,7 @@ pub fn log_edge_map(input: &Plane<u8>, options: &LogOptions) -> Result<EdgeMap> 
 /// The 5-point Laplacian of `input` with replicated borders, into `out` (resized).
 pub fn laplacian_into(input: &Plane<f32>, out: &mut Plane<f32>) {
     let (w, h) = input.dims();
-    out.reshape(w, h, 0.0);
+    crate::edges::fit(out, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }
@@ -231,8 +231,8 @@ pub fn zero_crossings_into(laplacian: &Plane<f32>, out: &mut Plane<f32>) {
 /// `gx`, `gy` of `out` as half the central differences of `smoothed` (replicated borders).
 fn central_gradient_into(smoothed: &Plane<f32>, out: &mut EdgeMap) {
     let (w, h) = smoothed.dims();
-    out.gx.reshape(w, h, 0.0);
-    out.gy.reshape(w, h, 0.0);
+    crate::edges::fit(&mut out.gx, w, h, 0.0);
+    crate::edges::fit(&mut out.gy, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }

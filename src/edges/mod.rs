@@ -129,6 +129,15 @@ impl Method {
     }
 }
 
+/// Gives `plane` the size `width × height`; its contents are unspecified unless the size
+/// changed (then every sample is `fill`). For `_into` functions that overwrite every sample:
+/// unlike [`Plane::reshape`] it does not clear a buffer that already has the right size.
+pub(crate) fn fit<T: Copy>(plane: &mut Plane<T>, width: usize, height: usize, fill: T) {
+    if plane.dims() != (width, height) {
+        plane.reshape(width, height, fill);
+    }
+}
+
 /// The Sobel-family detectors' default options, shared by the dispatcher.
 fn gradient_defaults() -> sobel::GradientOptions {
     sobel::GradientOptions::default()

@@ -72,43 +72,57 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
         map.gx.dims(),
         map.gy.dims()
     );
-    out.reshape(w, h, 0.0);
+    crate::edges::fit(out, w, h, 0.0);
     if w < 3 || h < 3 {
+        out.data_mut().fill(0.0);
         return;
     }
     if mode == NmsMode::Interpolated {
+        out.data_mut().fill(0.0);
         interpolated(map, out);
         return;
     }
+    // The frame is 0; every interior pixel is written below.
+    out.row_mut(0).fill(0.0);
+    out.row_mut(h - 1).fill(0.0);
     let s = map.strength.data();
-    // Flat-index offsets of the forward neighbour per sector; the backward one is the negative.
-    let (east, south, south_east, south_west) = (1, w, w + 1, w - 1);
+    let n = w - 2;
     for y in 1..h - 1 {
-        let gx_row = &map.gx.row(y)[1..w - 1];
-        let gy_row = &map.gy.row(y)[1..w - 1];
-        let out_row = &mut out.row_mut(y)[1..w - 1];
-        // Branch-free: on natural images almost every pixel has some strength and the sector
-        // is unpredictable, so selects beat branches by a wide margin.
-        for (k, ((o, &gx), &gy)) in out_row.iter_mut().zip(gx_row).zip(gy_row).enumerate() {
-            let i = y * w + 1 + k;
-            let (ax, ay) = (gx.abs(), gy.abs());
+        // Every neighbour as a slice of the same length n, so that the loop has no bounds
+        // checks and vectorises: all four sectors are compared, then one is selected (on
+        // natural images the sector is unpredictable, so selects beat branches widely).
+        let row = |yy: usize, dx: usize| &s[yy * w + dx..yy * w + dx + n];
+        let (ul, u, ur) = (row(y - 1, 0), row(y - 1, 1), row(y - 1, 2));
+        let (l, c, r) = (row(y, 0), row(y, 1), row(y, 2));
+        let (dl, d, dr) = (row(y + 1, 0), row(y + 1, 1), row(y + 1, 2));
+        let gx = &map.gx.row(y)[1..=n];
+        let gy = &map.gy.row(y)[1..=n];
+        let out_row = out.row_mut(y);
+        out_row[0] = 0.0;
+        out_row[w - 1] = 0.0;
+        let o = &mut out_row[1..=n];
+        for k in 0..n {
+            let (ax, ay) = (gx[k].abs(), gy[k].abs());
             // A zero gradient counts as horizontal, as atan2(0, 0) = 0 does.
             let horizontal = ay < TAN_22_5 * ax || ay == 0.0;
             let vertical = ay > TAN_67_5 * ax;
             // Same signs: gradient towards down-right (y grows downwards) or up-left.
-            let same_sign = (gx > 0.0) == (gy > 0.0);
-            let diagonal = if same_sign { south_east } else { south_west };
-            let off = if horizontal {
-                east
-            } else if vertical {
-                south
+            let same_sign = (gx[k] > 0.0) == (gy[k] > 0.0);
+            let (diag1, diag2) = if same_sign {
+                (dr[k], ul[k])
             } else {
-                diagonal
+                (dl[k], ur[k])
             };
-            let v = s[i];
-            let (n1, n2) = (s[i + off], s[i - off]);
+            let (n1, n2) = if horizontal {
+                (r[k], l[k])
+            } else if vertical {
+                (d[k], u[k])
+            } else {
+                (diag1, diag2)
+            };
+            let v = c[k];
             // Zero, negative or NaN strength never survives.
-            *o = if v > 0.0 && v >= n1 && v >= n2 {
+            o[k] = if v > 0.0 && v >= n1 && v >= n2 {
                 v
             } else {
                 0.0

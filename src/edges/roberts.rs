@@ -48,8 +48,8 @@ pub fn roberts_cross(input: &Plane<u8>) -> RobertsCross {
 /// [`roberts_cross`] writing into `out` (resized to the input's size, allocations reused).
 pub fn roberts_cross_into(input: &Plane<u8>, out: &mut RobertsCross) {
     let (w, h) = input.dims();
-    out.d1.reshape(w, h, 0);
-    out.d2.reshape(w, h, 0);
+    crate::edges::fit(&mut out.d1, w, h, 0);
+    crate::edges::fit(&mut out.d2, w, h, 0);
     for y in 0..h {
         let above = input.row(y.saturating_sub(1));
         let cur = input.row(y);
@@ -85,9 +85,9 @@ pub fn roberts(input: &Plane<u8>, options: &RobertsOptions) -> EdgeMap {
 /// [`roberts`] writing into `out` (resized to the input's size, allocations reused).
 pub fn roberts_into(input: &Plane<u8>, options: &RobertsOptions, out: &mut EdgeMap) {
     let (w, h) = input.dims();
-    out.gx.reshape(w, h, 0.0);
-    out.gy.reshape(w, h, 0.0);
-    out.strength.reshape(w, h, 0.0);
+    crate::edges::fit(&mut out.gx, w, h, 0.0);
+    crate::edges::fit(&mut out.gy, w, h, 0.0);
+    crate::edges::fit(&mut out.strength, w, h, 0.0);
     let mut d1 = vec![0i16; w];
     let mut d2 = vec![0i16; w];
     let r = std::f32::consts::FRAC_1_SQRT_2;

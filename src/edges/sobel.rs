@@ -135,8 +135,8 @@ pub(crate) fn gradients3_into<const C: i16>(
     out: &mut IntGradients,
 ) {
     let (w, h) = input.dims();
-    out.gx.reshape(w, h, 0);
-    out.gy.reshape(w, h, 0);
+    crate::edges::fit(&mut out.gx, w, h, 0);
+    crate::edges::fit(&mut out.gy, w, h, 0);
     if w == 0 || h == 0 {
         return;
     }
@@ -163,9 +163,9 @@ pub(crate) fn edge_map3_into<const C: i16>(
     out: &mut EdgeMap,
 ) {
     let (w, h) = input.dims();
-    out.gx.reshape(w, h, 0.0);
-    out.gy.reshape(w, h, 0.0);
-    out.strength.reshape(w, h, 0.0);
+    crate::edges::fit(&mut out.gx, w, h, 0.0);
+    crate::edges::fit(&mut out.gy, w, h, 0.0);
+    crate::edges::fit(&mut out.strength, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }

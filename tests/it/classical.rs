@@ -382,6 +382,25 @@ fn timing_640x480() {
             canny.edge_map_into(black_box(&img), &mut cs, &mut map);
         }),
     );
+    {
+        use wavegate::edges::gaussian::{
+            BlurScratch, CodePath, GaussianKernel, Reach, blur_u8_with,
+        };
+        let k = GaussianKernel::new(1.4, Reach::TwoSigma).unwrap();
+        let mut bs = BlurScratch::default();
+        let mut blurred = Plane::new(0, 0);
+        for (name, path) in [
+            ("blur u8 σ1.4 auto", CodePath::Auto),
+            ("blur u8 σ1.4 portable", CodePath::Portable),
+        ] {
+            report(
+                name,
+                median_ms(repeat, || {
+                    blur_u8_with(black_box(&img), &k, path, &mut bs, &mut blurred)
+                }),
+            );
+        }
+    }
     let log = LogDetector::new(&LogOptions::default()).unwrap();
     let mut ls = LogScratch::default();
     report(
