@@ -102,31 +102,26 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
         out_row[w - 1] = 0.0;
         let o = &mut out_row[1..=n];
         for k in 0..n {
-            let (ax, ay) = (gx[k].abs(), gy[k].abs());
+            // Every load and comparison unconditional, combined with non-short-circuit `&`
+            // and `|`, so that the loop if-converts into vector selects.
+            let (gxk, gyk, v) = (gx[k], gy[k], c[k]);
+            let (east, west, south, north) = (r[k], l[k], d[k], u[k]);
+            let (se, nw, sw, ne) = (dr[k], ul[k], dl[k], ur[k]);
+            let (ax, ay) = (gxk.abs(), gyk.abs());
             // A zero gradient counts as horizontal, as atan2(0, 0) = 0 does.
-            let horizontal = ay < TAN_22_5 * ax || ay == 0.0;
+            let horizontal = (ay < TAN_22_5 * ax) | (ay == 0.0);
             let vertical = ay > TAN_67_5 * ax;
             // Same signs: gradient towards down-right (y grows downwards) or up-left.
-            let same_sign = (gx[k] > 0.0) == (gy[k] > 0.0);
-            let (diag1, diag2) = if same_sign {
-                (dr[k], ul[k])
-            } else {
-                (dl[k], ur[k])
-            };
-            let (n1, n2) = if horizontal {
-                (r[k], l[k])
-            } else if vertical {
-                (d[k], u[k])
-            } else {
-                (diag1, diag2)
-            };
-            let v = c[k];
+            let same_sign = (gxk > 0.0) == (gyk > 0.0);
+            let d1 = if same_sign { se } else { sw };
+            let d2 = if same_sign { nw } else { ne };
+            let a1 = if vertical { south } else { d1 };
+            let a2 = if vertical { north } else { d2 };
+            let n1 = if horizontal { east } else { a1 };
+            let n2 = if horizontal { west } else { a2 };
             // Zero, negative or NaN strength never survives.
-            o[k] = if v > 0.0 && v >= n1 && v >= n2 {
-                v
-            } else {
-                0.0
-            };
+            let keep = (v > 0.0) & (v >= n1) & (v >= n2);
+            o[k] = if keep { v } else { 0.0 };
         }
     }
 }
