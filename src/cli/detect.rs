@@ -1,10 +1,150 @@
-//! Command not built yet.
+//! `wavegate detect`: find faces in a whole frame, print their boxes, optionally draw them.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Debug, clap::Args)]
-pub struct Args {}
+use anyhow::Context;
+use image::Rgb;
+use imageproc::drawing::draw_hollow_rect_mut;
+use imageproc::rect::Rect;
 
-pub fn run(_args: Args, _json: bool) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this command is not built yet")
+use wavegate::face::{DetectOptions, FaceBox, FaceDetector};
+use wavegate::imageio::{Limits, read_grey, to_gray_image, write_png_rgb};
+
+/// Arguments of `wavegate detect`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The frame to search (PNG, JPEG, PGM, BMP, GIF or TIFF).
+    pub image: PathBuf,
+    /// Write the frame with the boxes drawn (largest face in green, others in red).
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Smallest face side searched, in pixels (at least 20).
+    #[arg(long, default_value_t = DetectOptions::default().min_face)]
+    pub min_face: u32,
+    /// Largest face side searched, in pixels.
+    #[arg(long, default_value_t = DetectOptions::default().max_face)]
+    pub max_face: u32,
+    /// Also time N runs (decode + detect, and decode + detect + align + normalise +
+    /// features) and print the medians in milliseconds on stderr (or in the JSON).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub repeat: Option<u32>,
+}
+
+/// Runs the command: exit 0 with faces, 1 when none was found, 2 on error.
+pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    let options = DetectOptions {
+        min_face: args.min_face,
+        max_face: args.max_face,
+        ..DetectOptions::default()
+    };
+    let frame = read_grey(&args.image, &Limits::default())?;
+    let mut detector = FaceDetector::new(options)?;
+    let boxes = detector.detect(&frame)?;
+    if let Some(out) = &args.output {
+        draw(&frame, &boxes, out)?;
+    }
+    let timing = match args.repeat {
+        Some(n) => Some(time_runs(&args.image, options, n)?),
+        None => None,
+    };
+    if json {
+        match timing {
+            Some(t) => println!(
+                "{}",
+                serde_json::json!({ "faces": boxes, "detect_ms_median": t.0, "pipeline_ms_median": t.1 })
+            ),
+            None => println!("{}", serde_json::to_string(&boxes)?),
+        }
+    } else if let Some(t) = timing {
+        eprintln!(
+            "median over {} runs: decode+detect {:.2} ms, decode+detect+align+normalise+features {:.2} ms",
+            args.repeat.unwrap_or(1),
+            t.0,
+            t.1
+        );
+    }
+    if !json && boxes.is_empty() {
+        eprintln!(
+            "wavegate: no face found in {} (searched faces of {}-{} px)",
+            args.image.display(),
+            options.min_face,
+            options.max_face
+        );
+    } else if !json {
+        for (i, b) in boxes.iter().enumerate() {
+            println!(
+                "face {}: x {} y {} width {} height {} score {:.2}",
+                i + 1,
+                b.x,
+                b.y,
+                b.width,
+                b.height,
+                b.score
+            );
+        }
+    }
+    Ok(if boxes.is_empty() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Median milliseconds of (decode + detect) and (decode + whole face chain + features).
+fn time_runs(path: &std::path::Path, options: DetectOptions, n: u32) -> anyhow::Result<(f64, f64)> {
+    use std::time::Instant;
+    use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, features};
+    let mut detector = FaceDetector::new(options)?;
+    let mut pipeline = FacePipeline::new(PipelineOptions {
+        detect: options,
+        ..PipelineOptions::default()
+    })?;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for _ in 0..n {
+        let t = Instant::now();
+        let frame = read_grey(path, &Limits::default())?;
+        std::hint::black_box(detector.detect(&frame)?);
+        a.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let frame = read_grey(path, &Limits::default())?;
+        if let Some(face) = pipeline.normalise(&frame, Acquisition::Frame)? {
+            std::hint::black_box(features(&face));
+        }
+        b.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok((median(a), median(b)))
+}
+
+fn draw(
+    frame: &wavegate::Plane<u8>,
+    boxes: &[FaceBox],
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    let mut rgb = image::DynamicImage::ImageLuma8(to_gray_image(frame)).to_rgb8();
+    for (i, b) in boxes.iter().enumerate() {
+        let colour = if i == 0 {
+            Rgb([0, 220, 0])
+        } else {
+            Rgb([230, 0, 0])
+        };
+        // Two nested rectangles for a 2 px line.
+        for inset in 0..2u32 {
+            let (w, h) = (
+                b.width.saturating_sub(2 * inset),
+                b.height.saturating_sub(2 * inset),
+            );
+            if w > 0 && h > 0 {
+                let r = Rect::at((b.x + inset) as i32, (b.y + inset) as i32).of_size(w, h);
+                draw_hollow_rect_mut(&mut rgb, r, colour);
+            }
+        }
+    }
+    write_png_rgb(out, &rgb).with_context(|| format!("writing {}", out.display()))?;
+    Ok(())
 }
