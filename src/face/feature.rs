@@ -25,15 +25,19 @@ pub struct FeatureOptions {
     pub coarse_cell: usize,
     /// Orientation bins over [0, π) (edge direction without sign).
     pub bins: usize,
+    /// Power applied to every normalised histogram value (1 = none, 0.5 = the square root
+    /// of the Hellinger kernel, which tames dominant bins).
+    pub power: f32,
     /// Wavelet edge settings for the orientation blocks.
     pub edges: WaveletEdgeOptions,
 }
 
 impl Default for FeatureOptions {
-    /// Orientation histograms only, at two scales (6 and 12 px cells, 9 bins): 4608 values
-    /// for the default 64×80 crop. Measured with a PCA(40)+LDA and cosine on AT&T 5/5,
-    /// rank-1: pixels 72.5%, smoothed pixels 84.5%, 8 px histograms 96.5%, 6+12 px 99.0%;
-    /// adding pixels to the histograms lowers it (84.5-95%).
+    /// Orientation histograms only, at two scales (6 and 12 px cells, 9 bins, square
+    /// root of the normalised values): 4608 values for the default 64×80 crop. Measured
+    /// with a PCA(40)+LDA and cosine on AT&T 5/5, rank-1: pixels 72.5%, smoothed pixels
+    /// 84.5%, 8 px histograms 96.5%, 6+12 px 99.0%; adding pixels to the histograms lowers
+    /// it (84.5-95%). The square root lowers the EER on AT&T 5/5 from 1.04% to 1.0%.
     fn default() -> Self {
         FeatureOptions {
             pixel_weight: 0.0,
@@ -42,6 +46,7 @@ impl Default for FeatureOptions {
             cell: 6,
             coarse_cell: 12,
             bins: 9,
+            power: 0.5,
             edges: WaveletEdgeOptions::default(),
         }
     }
@@ -167,6 +172,11 @@ pub fn orientation_histograms(
                 block[k * bins..(k + 1) * bins].copy_from_slice(&hist[base..base + bins]);
             }
             l2_hys(&mut block);
+            if options.power != 1.0 {
+                block
+                    .iter_mut()
+                    .for_each(|v| *v = v.max(0.0).powf(options.power));
+            }
             out.extend_from_slice(&block);
         }
     }

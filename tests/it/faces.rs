@@ -311,6 +311,9 @@ fn probe_features(f: &NormalisedFace) -> Vec<f32> {
             o.coarse_cell = p[5] as usize;
         }
     }
+    if let Ok(v) = std::env::var("WAVEGATE_POW") {
+        o.power = v.parse().unwrap();
+    }
     wavegate::face::features_with(f, &o)
 }
 
@@ -754,4 +757,88 @@ fn cli_lines_draws_an_overlay() {
     assert!(v["segments"].as_u64().unwrap() > 20);
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (256, 320));
+}
+
+/// All four protocols through the `subspace` harness, for both matchers:
+/// `cargo test --release --test it faces::protocols -- --ignored --nocapture`.
+/// `WAVEGATE_PCA=k` sets the PCA dimension before LDA (default N − c),
+/// `WAVEGATE_LINES=1` adds the line matcher (slow: pairwise Hausdorff).
+#[test]
+#[ignore = "measurement on the full AT&T and Yale sets (../shared/data)"]
+fn protocols() {
+    use wavegate::eval::biometric::faces::{
+        Descriptions, Layout, Protocol, describe_all, evaluate, scan,
+    };
+    let Some(data) = shared_data() else {
+        println!("skipped: shared data not found");
+        return;
+    };
+    let mut options = wavegate::subspace::SubspaceOptions::default();
+    if let Ok(k) = std::env::var("WAVEGATE_PCA") {
+        options.pca_components = Some(k.parse().unwrap());
+    }
+    if let Ok(r) = std::env::var("WAVEGATE_REG") {
+        options.regularisation = r.parse().unwrap();
+    }
+    if std::env::var("WAVEGATE_PROJ").as_deref() == Ok("pca") {
+        options.projection = wavegate::subspace::Projection::Pca;
+    }
+    println!("subspace options {options:?}");
+    let runs = [
+        (
+            "att_faces",
+            Layout::Att,
+            Acquisition::Cropped,
+            vec![Protocol::Att55, Protocol::AttOpen],
+        ),
+        (
+            "yalefaces",
+            Layout::Yale,
+            Acquisition::Frame,
+            vec![Protocol::Loo],
+        ),
+    ];
+    for (dir, layout, acquisition, protocols) in runs {
+        let images = scan(&data.join(dir), layout).unwrap();
+        let mut pipeline = FacePipeline::new(probe_options()).unwrap();
+        let described = describe_all(
+            &images,
+            &Limits::default(),
+            |p| {
+                Ok(pipeline
+                    .normalise(p, acquisition)?
+                    .map(|f| probe_features(&f)))
+            },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let mut pipeline = FacePipeline::new(probe_options()).unwrap();
+        let lines = describe_all(
+            &images,
+            &Limits::default(),
+            |p| {
+                Ok(pipeline
+                    .normalise(p, acquisition)?
+                    .map(|f| line_edge_map(&f)))
+            },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        for protocol in protocols {
+            let d: Descriptions<'_, ()> = Descriptions::Subspace {
+                described: &described,
+                options: &options,
+            };
+            let r = evaluate(protocol, &images, &d, &mut |_, _| {}).unwrap();
+            println!("subspace {}", serde_json::to_string(&r).unwrap());
+            if std::env::var("WAVEGATE_LINES").is_ok() {
+                let d = Descriptions::Pairwise {
+                    described: &lines,
+                    similarity: &line_similarity,
+                };
+                let r = evaluate(protocol, &images, &d, &mut |_, _| {}).unwrap();
+                println!("lines {}", serde_json::to_string(&r).unwrap());
+            }
+        }
+    }
 }
