@@ -65,6 +65,10 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub warmup: Option<usize>,
 
+    /// Time only these cases (comma-separated names, as --json prints them) [default: all].
+    #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
+    pub only: Vec<String>,
+
     /// Also write the exact grey input that was timed as a PNG (for peer comparisons).
     #[arg(long, value_name = "FILE.png")]
     pub save_input: Option<PathBuf>,
@@ -162,6 +166,20 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         .context("cannot build the one-thread pool")?;
     let (timings, tables) = pool.install(|| -> anyhow::Result<_> {
         let mut cases = cases(&input, &input_f32)?;
+        if !args.only.is_empty() {
+            if let Some(bad) = args
+                .only
+                .iter()
+                .find(|n| !cases.iter().any(|c| c.name == *n))
+            {
+                let names: Vec<&str> = cases.iter().map(|c| c.name).collect();
+                anyhow::bail!(
+                    "--only {bad:?}: no such case (expected some of {})",
+                    names.join(", ")
+                );
+            }
+            cases.retain(|c| args.only.iter().any(|n| n == c.name));
+        }
         let mut timings = Vec::with_capacity(cases.len());
         let mut tables = Vec::with_capacity(cases.len());
         for case in &mut cases {
@@ -435,6 +453,10 @@ fn print_tables(
             ][..],
         ),
     ] {
+        let present = |name: &&str| timings.iter().any(|t| t.name == *name);
+        if !order.iter().any(present) {
+            continue;
+        }
         println!();
         println!("{title}");
         println!(

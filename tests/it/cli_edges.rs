@@ -604,6 +604,38 @@ fn bench_edges_json_has_every_case_with_a_consistent_spread() {
 }
 
 #[test]
+fn bench_edges_only_some_cases() {
+    let out = wavegate(&[
+        os("--json"),
+        os("bench"),
+        os("edges"),
+        os("--size"),
+        os("40x30"),
+        os("--repeat"),
+        os("2"),
+        os("--only"),
+        os("lwt-haar,sobel"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["sobel", "lwt-haar"],
+        "issue order, not the order asked"
+    );
+}
+
+#[test]
 fn bench_edges_tables_on_a_given_image() {
     let input = bundled("189080.jpg");
     let out = wavegate(&[
@@ -644,6 +676,8 @@ fn bench_edges_bad_arguments() {
     let missing = dir.path().join("nothing-here.png");
     let out = wavegate(&[os("bench"), os("edges"), os("--image"), missing.as_os_str()]);
     assert_one_line_error(&out, "nothing-here.png", &[]);
+    let out = wavegate(&[os("bench"), os("edges"), os("--only"), os("sobel,fft")]);
+    assert_one_line_error(&out, "\"fft\"", &["no such case", "lwt-haar"]);
     // --size and --image together, and a malformed size, are refused by the parser.
     let photo = bundled("253055.jpg");
     for args in [
