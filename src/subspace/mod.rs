@@ -95,13 +95,15 @@ pub struct SubspaceOptions {
 }
 
 impl Default for SubspaceOptions {
-    /// Fisherfaces with whitening, no ridge, automatic PCA method.
+    /// Fisherfaces with unit-length directions (whitening the LDA axes by `S_w` amplifies
+    /// the directions the training set happens to vary least along, and measured worse:
+    /// 41.5% against 88.5% rank-1 on AT&T att-5-5 raw pixels), no ridge, automatic PCA.
     fn default() -> Self {
         SubspaceOptions {
             projection: Projection::PcaLda,
             pca_components: None,
             lda_components: None,
-            whitening: Whitening::Whiten,
+            whitening: Whitening::None,
             regularisation: 0.0,
             pca_method: pca::PcaMethod::Auto,
         }
