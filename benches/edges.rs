@@ -22,7 +22,9 @@ use wavegate::edges::nms::non_max_suppression_into;
 use wavegate::edges::prewitt::prewitt_into;
 use wavegate::edges::roberts::{RobertsOptions, roberts_into};
 use wavegate::edges::sobel::{GradientOptions, GradientScratch, sobel_gradients_into, sobel_into};
-use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::wavelet_edges::{
+    WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_edges_into,
+};
 use wavegate::edges::{EdgeMap, IntGradients};
 use wavegate::imageio::{Limits, from_gray_image, read_grey, to_gray_image};
 use wavegate::plane::Plane;
@@ -84,13 +86,15 @@ fn detectors(c: &mut Criterion) {
     });
 
     let options = WaveletEdgeOptions::default();
+    let (mut ws, mut map) = (WaveletEdgeWorkspace::new(), EdgeMap::new(0, 0));
     group.bench_function("wavelet", |b| {
-        b.iter(|| black_box(wavelet_edges(black_box(&grey), &options)))
+        b.iter(|| wavelet_edges_into(black_box(&grey), &options, &mut ws, &mut map))
     });
     let mut thinned = Plane::new(0, 0);
     group.bench_function("wavelet-binary", |b| {
         b.iter(|| {
-            let map = wavelet_edges(black_box(&grey), &options).expect("detector runs");
+            wavelet_edges_into(black_box(&grey), &options, &mut ws, &mut map)
+                .expect("default options are valid");
             non_max_suppression_into(&map, &mut thinned);
             hysteresis_into(&thinned, auto_thresholds(&thinned), &mut edges);
         })

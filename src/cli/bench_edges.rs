@@ -17,7 +17,9 @@ use wavegate::edges::nms::non_max_suppression_into;
 use wavegate::edges::prewitt::prewitt_into;
 use wavegate::edges::roberts::{RobertsOptions, roberts_into};
 use wavegate::edges::sobel::{GradientOptions, GradientScratch, sobel_into};
-use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::wavelet_edges::{
+    WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_edges_into,
+};
 use wavegate::imageio::{Limits, decode_grey, from_gray_image, read_grey, to_gray_image};
 use wavegate::plane::Plane;
 use wavegate::wavelet::{Boundary, Level2d, Wavelet, dwt2_into, lwt2_into};
@@ -281,24 +283,27 @@ fn cases<'a>(input: &'a Plane<u8>, input_f32: &'a Plane<f32>) -> anyhow::Result<
     });
 
     let options = WaveletEdgeOptions::default();
+    let (mut ws, mut map) = (WaveletEdgeWorkspace::new(), EdgeMap::new(0, 0));
     out.push(Case {
         name: "wavelet",
         table: Table::Detectors,
         paper: "proposed (grey strength)",
         run: Box::new(move || {
-            black_box(wavelet_edges(input, &options)?);
+            wavelet_edges_into(input, &options, &mut ws, &mut map)?;
+            black_box(&map);
             Ok(())
         }),
     });
 
     let options = WaveletEdgeOptions::default();
+    let (mut ws, mut map) = (WaveletEdgeWorkspace::new(), EdgeMap::new(0, 0));
     let (mut thinned, mut edges) = (Plane::new(0, 0), Plane::new(0, 0));
     out.push(Case {
         name: "wavelet-binary",
         table: Table::Detectors,
         paper: "proposed + thin + hysteresis",
         run: Box::new(move || {
-            let map = wavelet_edges(input, &options)?;
+            wavelet_edges_into(input, &options, &mut ws, &mut map)?;
             non_max_suppression_into(&map, &mut thinned);
             hysteresis_into(&thinned, auto_thresholds(&thinned), &mut edges);
             black_box(&edges);

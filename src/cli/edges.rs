@@ -107,6 +107,11 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub levels: Option<NonZeroUsize>,
 
+    /// Finest decomposition level the wavelet detector uses, 1 = the finest (--method wavelet
+    /// only) [default: the detector's default]
+    #[arg(long, value_name = "N")]
+    pub first_level: Option<NonZeroUsize>,
+
     /// Write the binary edge map (0/255, thinned + hysteresis) instead of the grey strength.
     #[arg(long)]
     pub binary: bool,
@@ -138,9 +143,11 @@ struct Summary<'a> {
 /// Runs `wavegate edges`.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let method = Method::from(args.method);
-    if method != Method::Wavelet && (args.wavelet.is_some() || args.levels.is_some()) {
+    if method != Method::Wavelet
+        && (args.wavelet.is_some() || args.levels.is_some() || args.first_level.is_some())
+    {
         bail!(
-            "--wavelet and --levels apply to --method wavelet only (got --method {})",
+            "--wavelet, --levels and --first-level apply to --method wavelet only (got --method {})",
             method.name()
         );
     }
@@ -151,6 +158,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.levels {
         options.levels = n.get();
     }
+    if let Some(n) = args.first_level {
+        options.first_level = n.get();
+    }
+    options.validate()?;
 
     let grey = read_grey(&args.input, &Limits::default())?;
     let (width, height) = grey.dims();

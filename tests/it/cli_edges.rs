@@ -213,6 +213,21 @@ fn edges_wavelet_options_reach_the_detector() {
     options.levels = 1;
     let want = reference_view(&wavelet_edges(&grey, &options).unwrap().strength);
     assert_eq!(read_png(&png).as_raw(), &want);
+    let default = reference_view(&detect(Method::Wavelet, &grey).unwrap().strength);
+    assert_ne!(want, default, "the options changed nothing");
+
+    // Settings the detector refuses are reported before the image is read.
+    for (flag, value) in [("--levels", "7"), ("--first-level", "8")] {
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os(flag),
+            os(value),
+        ]);
+        assert_one_line_error(&out, value, &["invalid parameter"]);
+    }
 }
 
 #[test]
