@@ -88,7 +88,9 @@ pub struct SubspaceOptions {
     /// Axis scaling before L2 normalisation.
     pub whitening: Whitening,
     /// LDA ridge: `regularisation · trace(S_w)/k` is added to the diagonal of the
-    /// within-class scatter (0 = plain Fisher LDA). Must be finite and ≥ 0.
+    /// within-class scatter (0 = plain Fisher LDA). Must be finite and ≥ 0. When `S_w` is
+    /// singular at this value (duplicate images), the fit retries with ridges of 1e-9,
+    /// 1e-6, 1e-4 and 1e-2 before giving up.
     pub regularisation: f64,
     /// How PCA is computed (the result is the same subspace).
     pub pca_method: pca::PcaMethod,
@@ -238,7 +240,7 @@ impl SubspaceModel {
                 let reduced = &centred * &p.components;
                 let s = lda::scatter(&reduced, &dense, classes);
                 let r = options.lda_components.unwrap_or(classes - 1);
-                let l = lda::fit(&s, r, options.regularisation)?;
+                let l = fit_lda_with_fallback_ridge(&s, r, options.regularisation)?;
                 let mut w = l.directions;
                 if options.whitening == Whitening::None {
                     for j in 0..w.ncols() {
@@ -370,6 +372,30 @@ impl SubspaceModel {
     }
 }
 
+/// Ridges tried, in turn, when the within-class scatter is singular at the requested
+/// regularisation (duplicate images make it so even after PCA to `N − c`).
+const FALLBACK_RIDGES: [f64; 4] = [1e-9, 1e-6, 1e-4, 1e-2];
+
+/// [`lda::fit`] at `regularisation`; if `S_w` is not positive definite there, retries with
+/// the smallest of [`FALLBACK_RIDGES`] above it that works.
+fn fit_lda_with_fallback_ridge(
+    s: &lda::Scatter,
+    directions: usize,
+    regularisation: f64,
+) -> Result<lda::Lda> {
+    match lda::fit(s, directions, regularisation) {
+        Ok(l) => Ok(l),
+        Err(first) => {
+            for ridge in FALLBACK_RIDGES.into_iter().filter(|&r| r > regularisation) {
+                if let Ok(l) = lda::fit(s, directions, ridge) {
+                    return Ok(l);
+                }
+            }
+            Err(first)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,6 +497,17 @@ mod tests {
         let (x, _) = people(4, 1, 10, 4);
         let m = SubspaceModel::fit(&x, &[1, 2, 3, 4], &SubspaceOptions::default()).unwrap();
         assert_eq!(m.fallback(), Some(Fallback::NoWithinClassSamples));
+    }
+
+    #[test]
+    fn duplicate_samples_still_fit() {
+        // every sample twice: S_w is singular in the N − c PCA space
+        let (x, y) = people(5, 2, 30, 9);
+        let x2: Vec<Vec<f32>> = x.iter().flat_map(|v| [v.clone(), v.clone()]).collect();
+        let y2: Vec<usize> = y.iter().flat_map(|&l| [l, l]).collect();
+        let m = SubspaceModel::fit(&x2, &y2, &SubspaceOptions::default()).unwrap();
+        assert_eq!(m.projection(), Projection::PcaLda);
+        assert!(m.matrix().iter().all(|v| v.is_finite()));
     }
 
     #[test]
