@@ -287,11 +287,11 @@ mod tests {
         seen.dedup();
         assert_eq!(seen.len(), 58);
         // Brute force: a code is uniform when its circular bit string changes at most twice.
-        for code in 0..256usize {
+        for (code, &bin) in t.iter().enumerate() {
             let changes = (0..8)
                 .filter(|&k| ((code >> k) & 1) != ((code >> ((k + 1) % 8)) & 1))
                 .count();
-            assert_eq!(t[code] < 58, changes <= 2, "code {code:08b}");
+            assert_eq!(bin < 58, changes <= 2, "code {code:08b}");
         }
     }
 
