@@ -28,6 +28,11 @@ pub struct FeatureOptions {
     /// Power applied to every normalised histogram value (1 = none, 0.5 = the square root
     /// of the Hellinger kernel, which tames dominant bins).
     pub power: f32,
+    /// Weight of the local-binary-pattern block (uniform LBP(8,1) histograms per cell,
+    /// square-rooted; 0 leaves it out).
+    pub lbp_weight: f32,
+    /// Cell side of the LBP histograms in pixels.
+    pub lbp_cell: usize,
     /// Wavelet edge settings for the orientation blocks.
     pub edges: WaveletEdgeOptions,
 }
@@ -47,6 +52,8 @@ impl Default for FeatureOptions {
             coarse_cell: 12,
             bins: 9,
             power: 0.5,
+            lbp_weight: 0.0,
+            lbp_cell: 8,
             edges: WaveletEdgeOptions::default(),
         }
     }
@@ -84,7 +91,69 @@ pub fn features_with(face: &NormalisedFace, options: &FeatureOptions) -> Vec<f32
             push_normalised(&mut out, &block, options.orientation_weight);
         }
     }
+    if options.lbp_weight > 0.0 {
+        let block = lbp_histograms(&face.crop, options.lbp_cell);
+        push_normalised(&mut out, &block, options.lbp_weight);
+    }
     out
+}
+
+/// Uniform LBP(8, 1) code → histogram bin (58 uniform patterns, then one for the rest).
+fn uniform_bins() -> [u8; 256] {
+    let mut table = [58u8; 256];
+    let mut next = 0u8;
+    for code in 0..256u32 {
+        let rotated = (code >> 1) | ((code & 1) << 7);
+        if (code ^ rotated).count_ones() <= 2 {
+            table[code as usize] = next;
+            next += 1;
+        }
+    }
+    table
+}
+
+/// Square-rooted, per-cell normalised histograms of uniform LBP(8, 1) codes.
+pub fn lbp_histograms(crop: &Plane<f32>, cell: usize) -> Vec<f32> {
+    const BINS: usize = 59;
+    let (w, h) = crop.dims();
+    let cell = cell.max(2);
+    let (cw, ch) = (w / cell, h / cell);
+    let mut hist = vec![0.0f32; cw * ch * BINS];
+    if cw == 0 || ch == 0 || w < 3 || h < 3 {
+        return hist;
+    }
+    let table = uniform_bins();
+    const RING: [(isize, isize); 8] = [
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+    ];
+    for y in 1..(ch * cell).min(h - 1) {
+        for x in 1..(cw * cell).min(w - 1) {
+            let c = crop.get(x, y);
+            let mut code = 0usize;
+            for (k, (dx, dy)) in RING.iter().enumerate() {
+                let v = crop.get((x as isize + dx) as usize, (y as isize + dy) as usize);
+                if v >= c {
+                    code |= 1 << k;
+                }
+            }
+            let base = ((y / cell) * cw + x / cell) * BINS;
+            hist[base + usize::from(table[code])] += 1.0;
+        }
+    }
+    for cellh in hist.chunks_mut(BINS) {
+        let sum: f32 = cellh.iter().sum();
+        if sum > 0.0 {
+            cellh.iter_mut().for_each(|v| *v = (*v / sum).sqrt());
+        }
+    }
+    hist
 }
 
 /// Appends `block` scaled to L2 norm `weight` (zeros stay zeros).
@@ -189,4 +258,71 @@ fn l2_hys(v: &mut [f32]) {
     v.iter_mut().for_each(|x| *x = (*x / n).min(0.2));
     let n = norm(v);
     v.iter_mut().for_each(|x| *x /= n);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::face::FaceBox;
+
+    fn face(crop: Plane<f32>) -> NormalisedFace {
+        NormalisedFace {
+            face: FaceBox {
+                x: 0,
+                y: 0,
+                width: 64,
+                height: 80,
+                score: 0.0,
+            },
+            crop,
+            faces_found: 1,
+        }
+    }
+
+    #[test]
+    fn uniform_table_has_58_patterns() {
+        let t = uniform_bins();
+        let mut seen: Vec<u8> = t.iter().copied().filter(|&b| b < 58).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), 58);
+        // Brute force: a code is uniform when its circular bit string changes at most twice.
+        for (code, &bin) in t.iter().enumerate() {
+            let changes = (0..8)
+                .filter(|&k| ((code >> k) & 1) != ((code >> ((k + 1) % 8)) & 1))
+                .count();
+            assert_eq!(bin < 58, changes <= 2, "code {code:08b}");
+        }
+    }
+
+    #[test]
+    fn feature_length_is_fixed_and_values_finite() {
+        let o = FeatureOptions::default();
+        let a = features(&face(Plane::from_fn(64, 80, |x, y| {
+            ((x * 7 + y * 3) % 13) as f32
+        })));
+        let b = features(&face(Plane::filled(64, 80, 0.0)));
+        assert_eq!(a.len(), b.len());
+        // 6 px cells: 10×13 cells, 9×12 blocks; 12 px: 5×6 cells, 4×5 blocks; 36 per block.
+        assert_eq!(a.len(), (9 * 12 + 4 * 5) * 4 * o.bins);
+        assert!(a.iter().chain(&b).all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn vertical_edges_fill_the_horizontal_gradient_bin() {
+        // Vertical stripes: gradients point along x, orientation 0 → bin 0 (and its
+        // circular neighbour, by soft binning).
+        let crop = Plane::from_fn(64, 80, |x, _| if (x / 4) % 2 == 0 { -5.0 } else { 5.0 });
+        let o = FeatureOptions::default();
+        let h = orientation_histograms(&crop, 6, &o);
+        let mut per_bin = vec![0.0f32; o.bins];
+        for (i, v) in h.iter().enumerate() {
+            per_bin[i % o.bins] += v;
+        }
+        let total: f32 = per_bin.iter().sum();
+        assert!(
+            (per_bin[0] + per_bin[o.bins - 1]) > 0.6 * total,
+            "{per_bin:?}"
+        );
+    }
 }

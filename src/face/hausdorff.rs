@@ -37,6 +37,8 @@ struct Prepared {
     ux: f32,
     uy: f32,
     len: f32,
+    /// Line angle in [0, π).
+    angle: f32,
 }
 
 fn prepare(s: &Segment) -> Prepared {
@@ -47,22 +49,39 @@ fn prepare(s: &Segment) -> Prepared {
     } else {
         (1.0, 0.0)
     };
+    let mut angle = uy.atan2(ux);
+    if angle < 0.0 {
+        angle += std::f32::consts::PI;
+    }
+    if angle >= std::f32::consts::PI {
+        angle -= std::f32::consts::PI;
+    }
     Prepared {
         mx: 0.5 * (s.a.x + s.b.x),
         my: 0.5 * (s.a.y + s.b.y),
         ux,
         uy,
         len,
+        angle,
     }
+}
+
+/// The orientation term d_θ² of two prepared segments.
+#[inline]
+fn orientation2(m: &Prepared, t: &Prepared, w: f32) -> f32 {
+    let mut theta = (m.angle - t.angle).abs();
+    if theta > std::f32::consts::FRAC_PI_2 {
+        theta = std::f32::consts::PI - theta;
+    }
+    let d = w * theta * theta;
+    d * d
 }
 
 /// Squared segment distance d(m, t)² (symmetric in its arguments).
 #[inline]
 fn distance2(m: &Prepared, t: &Prepared, w: f32) -> f32 {
     let (long, short) = if m.len >= t.len { (m, t) } else { (t, m) };
-    let cos = (long.ux * short.ux + long.uy * short.uy).abs().min(1.0);
-    let theta = cos.acos();
-    let d_theta = w * theta * theta;
+    let d_theta2 = orientation2(m, t, w);
     // Offset of the short segment's midpoint in the long line's frame.
     let (ox, oy) = (short.mx - long.mx, short.my - long.my);
     let along = ox * long.ux + oy * long.uy;
@@ -76,17 +95,26 @@ fn distance2(m: &Prepared, t: &Prepared, w: f32) -> f32 {
     } else {
         left.abs().min(right.abs())
     };
-    d_theta * d_theta + d_par * d_par + perp * perp
+    d_theta2 + d_par * d_par + perp * perp
 }
 
 fn directed(from: &[Prepared], to: &[Prepared], w: f32) -> f32 {
     let mut num = 0.0f64;
     let mut den = 0.0f64;
     for m in from {
-        let best = to
-            .iter()
-            .map(|t| distance2(m, t, w))
-            .fold(f32::INFINITY, f32::min);
+        let mut best = f32::INFINITY;
+        for t in to {
+            // Cheap lower bounds first: the orientation term, then the midpoint gap
+            // minus the half lengths (the segments cannot be closer than that).
+            if orientation2(m, t, w) >= best {
+                continue;
+            }
+            let gap = (m.mx - t.mx).hypot(m.my - t.my) - 0.5 * (m.len + t.len);
+            if gap > 0.0 && gap * gap >= best {
+                continue;
+            }
+            best = best.min(distance2(m, t, w));
+        }
         num += f64::from(m.len) * f64::from(best.sqrt());
         den += f64::from(m.len);
     }

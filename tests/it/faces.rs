@@ -311,6 +311,11 @@ fn probe_features(f: &NormalisedFace) -> Vec<f32> {
             o.coarse_cell = p[5] as usize;
         }
     }
+    if let Ok(v) = std::env::var("WAVEGATE_LBP") {
+        let p: Vec<f32> = v.split(',').map(|x| x.parse().unwrap()).collect();
+        o.lbp_weight = p[0];
+        o.lbp_cell = p[1] as usize;
+    }
     if let Ok(v) = std::env::var("WAVEGATE_POW") {
         o.power = v.parse().unwrap();
     }
