@@ -40,6 +40,8 @@
 //! right of and below each pixel; deeper levels are centred on that same point.
 
 use crate::edges::EdgeMap;
+use crate::edges::hysteresis::{Thresholds, auto_thresholds, hysteresis_into};
+use crate::edges::nms::non_max_suppression_into;
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::wavelet::Wavelet;
@@ -338,6 +340,81 @@ fn separable(
     }
 }
 
+/// Buffers [`wavelet_binary_into`] reuses from frame to frame.
+#[derive(Clone, Debug)]
+pub struct WaveletBinaryWorkspace {
+    edges: WaveletEdgeWorkspace,
+    map: EdgeMap,
+    thinned: Plane<f32>,
+}
+
+impl Default for WaveletBinaryWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl WaveletBinaryWorkspace {
+    /// An empty workspace (buffers grow on first use).
+    pub fn new() -> Self {
+        WaveletBinaryWorkspace {
+            edges: WaveletEdgeWorkspace::new(),
+            map: EdgeMap::new(0, 0),
+            thinned: Plane::new(0, 0),
+        }
+    }
+}
+
+/// The binary (0/255) wavelet edge map: [`wavelet_edges`], thinned by non-maximum
+/// suppression along the gradient ([`crate::edges::nms`]), then hysteresis
+/// ([`crate::edges::hysteresis`]) with `thresholds`, or with thresholds chosen from the
+/// histogram of the thinned strength ([`crate::edges::hysteresis::auto_thresholds`]) when
+/// `None`.
+///
+/// ```
+/// use wavegate::Plane;
+/// use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_binary};
+/// let img = Plane::from_fn(32, 16, |x, _| if x >= 16 { 200u8 } else { 50 });
+/// let edges = wavelet_binary(&img, &WaveletEdgeOptions::default(), None)?;
+/// assert_eq!(edges.get(15, 8), 255);
+/// assert_eq!(edges.get(4, 8), 0);
+/// # Ok::<(), wavegate::Error>(())
+/// ```
+pub fn wavelet_binary(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    thresholds: Option<Thresholds>,
+) -> Result<Plane<u8>> {
+    let mut ws = WaveletBinaryWorkspace::new();
+    let mut out = Plane::new(0, 0);
+    wavelet_binary_into(input, options, thresholds, &mut ws, &mut out)?;
+    Ok(out)
+}
+
+/// [`wavelet_binary`] into caller-kept buffers; returns the thresholds used.
+pub fn wavelet_binary_into(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    thresholds: Option<Thresholds>,
+    ws: &mut WaveletBinaryWorkspace,
+    out: &mut Plane<u8>,
+) -> Result<Thresholds> {
+    if let Some(t) = thresholds
+        && !(t.low.is_finite() && t.high.is_finite() && t.low >= 0.0 && t.high >= 0.0)
+    {
+        return Err(Error::Parameter {
+            name: "thresholds",
+            value: format!("low {} high {}", t.low, t.high),
+            expected: "finite, non-negative strengths",
+        });
+    }
+    wavelet_edges_into(input, options, &mut ws.edges, &mut ws.map)?;
+    non_max_suppression_into(&ws.map, &mut ws.thinned);
+    let t = thresholds.unwrap_or_else(|| auto_thresholds(&ws.thinned));
+    hysteresis_into(&ws.thinned, t, out);
+    Ok(t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -485,6 +562,39 @@ mod tests {
         assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
         wavelet_edges_into(&img, &opts, &mut ws, &mut map).unwrap();
         assert_eq!(map, wavelet_edges(&img, &opts).unwrap());
+    }
+
+    #[test]
+    fn binary_map_is_thin_and_matches_the_pipeline() {
+        use crate::edges::hysteresis::hysteresis;
+        use crate::edges::nms::non_max_suppression;
+        let img = Plane::from_fn(40, 30, |x, y| {
+            if (x as i32 - 20).pow(2) + (y as i32 - 15).pow(2) < 100 {
+                220u8
+            } else {
+                30
+            }
+        });
+        let opts = WaveletEdgeOptions::default();
+        let edges = wavelet_binary(&img, &opts, None).unwrap();
+        let thin = non_max_suppression(&wavelet_edges(&img, &opts).unwrap());
+        let want = hysteresis(&thin, auto_thresholds(&thin));
+        assert_eq!(edges, want);
+        let on = edges.data().iter().filter(|&&v| v == 255).count();
+        // A circle of radius 10 has a perimeter of about 63 pixels; thin edges, not blobs.
+        assert!((40..=110).contains(&on), "{on} edge pixels");
+        assert!(edges.data().iter().all(|&v| v == 0 || v == 255));
+        let fixed = Thresholds {
+            low: 1e9,
+            high: 1e9,
+        };
+        let none = wavelet_binary(&img, &opts, Some(fixed)).unwrap();
+        assert!(none.data().iter().all(|&v| v == 0));
+        let bad = Thresholds {
+            low: f32::NAN,
+            high: 1.0,
+        };
+        assert!(wavelet_binary(&img, &opts, Some(bad)).is_err());
     }
 
     #[test]

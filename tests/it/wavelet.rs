@@ -269,3 +269,92 @@ fn integer_53_tracks_float_53() {
         }
     }
 }
+
+/// BSDS500 val scores of wavelet detector settings (a long measurement, not a check):
+/// `WAVEGATE_TUNE="haar:2:1 cdf97:3:1" cargo test --release --test it bsds_tuning -- --ignored
+/// --nocapture` (wavelet:levels:first_level, plus `canny` for the baseline).
+#[test]
+#[ignore = "long BSDS measurement; run in release with --ignored --nocapture"]
+fn bsds_tuning() {
+    use std::path::PathBuf;
+    use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+    use wavegate::edges::{Method, hysteresis, nms, soft_boundaries};
+    use wavegate::eval::bsds::BenchmarkOptions;
+    use wavegate::eval::bsds::dataset::{Split, evaluate_dataset, list_split, quantize};
+    use wavegate::imageio::{Limits, read_grey};
+
+    let root = [
+        PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data/bsds500"
+        )),
+        PathBuf::from("/work/shared/data/bsds500"),
+    ]
+    .into_iter()
+    .find(|p| p.is_dir());
+    let Some(root) = root else {
+        eprintln!("skipping: BSDS500 data not found at ../shared/data/bsds500");
+        return;
+    };
+    let items = list_split(&root, Split::Val).unwrap();
+    let thresholds: usize = std::env::var("WAVEGATE_TUNE_THRESHOLDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(99);
+    let options = BenchmarkOptions {
+        thresholds,
+        ..Default::default()
+    };
+    let configs = std::env::var("WAVEGATE_TUNE").unwrap_or_else(|_| "haar:2:1".into());
+    for config in configs.split_whitespace() {
+        let start = std::time::Instant::now();
+        let report = if config == "canny" {
+            evaluate_dataset(
+                &items,
+                |item| {
+                    let grey = read_grey(&item.image, &Limits::default())?;
+                    Ok(quantize(&soft_boundaries(Method::Canny, &grey)?))
+                },
+                &options,
+                &|_| {},
+            )
+        } else {
+            let parts: Vec<&str> = config.split(':').collect();
+            let opts = WaveletEdgeOptions {
+                wavelet: parts[0].parse().unwrap(),
+                levels: parts[1].parse().unwrap(),
+                first_level: parts[2].parse().unwrap(),
+            };
+            evaluate_dataset(
+                &items,
+                |item| {
+                    let grey = read_grey(&item.image, &Limits::default())?;
+                    let map = wavelet_edges(&grey, &opts)?;
+                    let thin = nms::non_max_suppression(&map);
+                    let q = hysteresis::auto_thresholds_with(
+                        &thin,
+                        &hysteresis::AutoThresholdOptions {
+                            high_quantile: 0.99,
+                            low_ratio: 1.0,
+                        },
+                    )
+                    .high;
+                    let inv = if q > 0.0 { 1.0 / q } else { 0.0 };
+                    Ok(quantize(&thin.map(|v| (v * inv).min(1.0))))
+                },
+                &options,
+                &|_| {},
+            )
+        }
+        .unwrap();
+        println!(
+            "{config:14} ODS {:.4} (t {:.2}) OIS {:.4} AP {:.4}  [{} images, {:.0} s]",
+            report.ods.f,
+            report.ods.threshold,
+            report.ois.f,
+            report.ap,
+            report.images,
+            start.elapsed().as_secs_f64()
+        );
+    }
+}
