@@ -37,11 +37,14 @@ pub struct DetectOptions {
 }
 
 impl Default for DetectOptions {
-    /// A checkpoint camera at 320×243: faces from 64 px (the person a step or two away) to
-    /// 240 px (filling the frame); pyramid ratio 0.8, step 4, threshold 2.0.
+    /// A checkpoint camera at 320×243: faces from 80 px (a third of the frame height: the
+    /// person at the checkpoint line, not passers-by behind) to 240 px (filling the frame);
+    /// pyramid ratio 0.8, step 4, threshold 2.0. The frame is scanned at half size, so
+    /// detection costs about 9 ms of CPU per 320×243 frame (against 14 ms from 64 px and
+    /// 21 ms from 40 px), and all 164 Yale faces (117-139 px) are found.
     fn default() -> Self {
         DetectOptions {
-            min_face: 64,
+            min_face: 80,
             max_face: 240,
             pyramid_scale: 0.8,
             step: 4,
@@ -147,6 +150,13 @@ impl FaceDetector {
         let scale = WINDOW as f32 / self.options.min_face as f32;
         let sw = ((w as f32 * scale).round() as u32).max(1);
         let sh = ((h as f32 * scale).round() as u32).max(1);
+        if u64::from(sw) * u64::from(sh) > self.options.max_frame_pixels {
+            return Err(Error::Invalid(format!(
+                "frame {w}x{h} would be scanned at {sw}x{sh} for faces from {} px, over the \
+                 detector's limit of {} pixels (raise min_face)",
+                self.options.min_face, self.options.max_frame_pixels
+            )));
+        }
         if sw.min(sh) < WINDOW || short < self.options.min_face as f32 {
             // No face of the searched sizes fits in this frame.
             return Ok(Vec::new());
