@@ -109,7 +109,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "none")]
     pub whitening: WhiteningArg,
     /// LDA ridge (fraction of the mean within-class variance added to S_w).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = wavegate::subspace::DEFAULT_REGULARISATION)]
     pub regularisation: f64,
 }
 
