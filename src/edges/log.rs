@@ -12,7 +12,7 @@
 
 use crate::edges::EdgeMap;
 use crate::edges::gaussian::{BlurScratch, GaussianKernel, Reach, blur_f32_into};
-use crate::edges::hysteresis::{ThresholdChoice, Thresholds, hysteresis_into};
+use crate::edges::hysteresis::{HysteresisScratch, ThresholdChoice, Thresholds, hysteresis_with};
 use crate::error::Result;
 use crate::plane::Plane;
 
@@ -48,6 +48,7 @@ pub struct LogScratch {
     smoothed: Plane<f32>,
     laplacian: Plane<f32>,
     map: EdgeMap,
+    hysteresis: HysteresisScratch,
 }
 
 impl Default for LogScratch {
@@ -57,6 +58,7 @@ impl Default for LogScratch {
             smoothed: Plane::new(0, 0),
             laplacian: Plane::new(0, 0),
             map: EdgeMap::new(0, 0),
+            hysteresis: HysteresisScratch::default(),
         }
     }
 }
@@ -129,7 +131,7 @@ impl LogDetector {
         let mut map = std::mem::replace(&mut scratch.map, EdgeMap::new(0, 0));
         self.edge_map_into(input, scratch, &mut map);
         let thresholds = self.options.thresholds.resolve(&map.strength);
-        hysteresis_into(&map.strength, thresholds, out);
+        hysteresis_with(&map.strength, thresholds, &mut scratch.hysteresis, out);
         scratch.map = map;
         thresholds
     }
@@ -171,7 +173,7 @@ pub fn log_edge_map(input: &Plane<u8>, options: &LogOptions) -> Result<EdgeMap> 
 /// The 5-point Laplacian of `input` with replicated borders, into `out` (resized).
 pub fn laplacian_into(input: &Plane<f32>, out: &mut Plane<f32>) {
     let (w, h) = input.dims();
-    out.reshape(w, h, 0.0);
+    crate::edges::fit(out, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }
@@ -229,8 +231,8 @@ pub fn zero_crossings_into(laplacian: &Plane<f32>, out: &mut Plane<f32>) {
 /// `gx`, `gy` of `out` as half the central differences of `smoothed` (replicated borders).
 fn central_gradient_into(smoothed: &Plane<f32>, out: &mut EdgeMap) {
     let (w, h) = smoothed.dims();
-    out.gx.reshape(w, h, 0.0);
-    out.gy.reshape(w, h, 0.0);
+    crate::edges::fit(&mut out.gx, w, h, 0.0);
+    crate::edges::fit(&mut out.gy, w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }
@@ -275,6 +277,48 @@ mod tests {
         zero_crossings_into(&l, &mut z);
         // (0,0) is nearer zero than both its right (2.0) and lower (9.0) neighbours.
         assert_eq!(z.data(), &[9.5, 0.0, 0.0, 0.0]);
+    }
+
+    /// Slow obvious reference: per pixel, look at its four neighbours.
+    fn zero_crossings_reference(l: &Plane<f32>) -> Plane<f32> {
+        let (w, h) = l.dims();
+        Plane::from_fn(w, h, |x, y| {
+            let a = l.get(x, y);
+            let mut best = 0.0f32;
+            let neighbours = [
+                (x.wrapping_sub(1), y, false),
+                (x + 1, y, true),
+                (x, y.wrapping_sub(1), false),
+                (x, y + 1, true),
+            ];
+            for (qx, qy, p_first) in neighbours {
+                if qx >= w || qy >= h {
+                    continue;
+                }
+                let b = l.get(qx, qy);
+                let crosses = (a >= 0.0) != (b >= 0.0);
+                let mine = a.abs() < b.abs() || (a.abs() == b.abs() && p_first);
+                if crosses && mine {
+                    best = best.max((a - b).abs());
+                }
+            }
+            best
+        })
+    }
+
+    #[test]
+    fn zero_crossings_match_reference_on_random_planes() {
+        let mut state = 99u32;
+        let mut z = Plane::new(0, 0);
+        for (w, h) in [(1, 1), (1, 6), (7, 1), (13, 11), (32, 9)] {
+            let l = Plane::from_fn(w, h, |_, _| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                // Few levels, so that ties and exact zeros occur.
+                f32::from((state >> 28) as u8) - 7.0
+            });
+            zero_crossings_into(&l, &mut z);
+            assert_eq!(z, zero_crossings_reference(&l), "{w}x{h}");
+        }
     }
 
     #[test]

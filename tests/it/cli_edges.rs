@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::{Method, binary, detect};
 use wavegate::imageio::{Limits, read_grey};
+use wavegate::wavelet::{Boundary, MosaicOptions, Wavelet, mosaic, wavedec2};
 
 const BIN: &str = env!("CARGO_BIN_EXE_wavegate");
 
@@ -90,40 +92,142 @@ fn read_png(path: &Path) -> image::GrayImage {
 
 // ---------------------------------------------------------------- outputs
 
+/// The view scaling, recomputed the slow obvious way: sort, take the 99th percentile.
+fn reference_view(strength: &wavegate::Plane<f32>) -> Vec<u8> {
+    let mut sorted: Vec<f32> = strength.data().iter().map(|v| v.max(0.0)).collect();
+    sorted.sort_by(f32::total_cmp);
+    let mut white = sorted[((sorted.len() - 1) as f32 * 0.99).round() as usize];
+    if white <= 0.0 {
+        white = *sorted.last().unwrap();
+    }
+    assert!(white > 0.0, "a real photo has edges");
+    strength
+        .data()
+        .iter()
+        .map(|&s| (s * 255.0 / white).round().clamp(0.0, 255.0) as u8)
+        .collect()
+}
+
 #[test]
 fn edges_strength_png_is_the_library_strength_scaled_at_the_99th_percentile() {
     let dir = tmp();
     let input = bundled("253055.jpg");
-    let (out, png) = edges_on(&input, dir.path());
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for method in Method::ALL {
+        let png = dir.path().join(format!("{}.png", method.name()));
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--method"),
+            os(method.name()),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let got = read_png(&png);
+        assert_eq!(got.dimensions(), (481, 321));
+        let want = reference_view(&detect(method, &grey).unwrap().strength);
+        let mismatches = want
+            .iter()
+            .zip(got.as_raw())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(
+            mismatches,
+            0,
+            "{}: pixels off the reference scaling",
+            method.name()
+        );
+        // About 1% of the pixels clip to white (LoG's crossings are sparse: fewer).
+        let white_px = got.as_raw().iter().filter(|&&v| v == 255).count();
+        assert!(
+            white_px > 0 && white_px < got.as_raw().len() / 50,
+            "{white_px}"
+        );
+    }
+}
+
+#[test]
+fn edges_binary_png_is_the_library_binary_map() {
+    let dir = tmp();
+    let input = bundled("189080.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for method in Method::ALL {
+        let png = dir.path().join(format!("{}-binary.png", method.name()));
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--method"),
+            os(method.name()),
+            os("--binary"),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let got = read_png(&png);
+        let want = binary(method, &grey).unwrap();
+        assert_eq!(got.as_raw(), want.data(), "{}", method.name());
+        let on = got.as_raw().iter().filter(|&&v| v == 255).count();
+        assert!(got.as_raw().iter().all(|&v| v == 0 || v == 255));
+        assert!(
+            on > 100 && on < got.as_raw().len() / 4,
+            "{}: {on}",
+            method.name()
+        );
+    }
+}
+
+#[test]
+// The options struct may gain fields: set the two the CLI controls, keep the rest default.
+#[allow(clippy::field_reassign_with_default)]
+fn edges_wavelet_options_reach_the_detector() {
+    let dir = tmp();
+    let input = bundled("253055.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    let png = dir.path().join("lazy1.png");
+    let out = wavegate(&[
+        os("edges"),
+        input.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+        os("--wavelet"),
+        os("lazy"),
+        os("--levels"),
+        os("1"),
+    ]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let got = read_png(&png);
+    let mut options = WaveletEdgeOptions::default();
+    options.wavelet = Wavelet::Lazy;
+    options.levels = 1;
+    let want = reference_view(&wavelet_edges(&grey, &options).unwrap().strength);
+    assert_eq!(read_png(&png).as_raw(), &want);
+    let default = reference_view(&detect(Method::Wavelet, &grey).unwrap().strength);
+    assert_ne!(want, default, "the options changed nothing");
 
-    // Independent reference: the library's strength, scaled by a sorted-array quantile.
-    let grey = read_grey(&input, &Limits::default()).unwrap();
-    let strength = wavelet_edges(&grey, &WaveletEdgeOptions::default())
-        .unwrap()
-        .strength;
-    let mut sorted: Vec<f32> = strength.data().iter().map(|v| v.max(0.0)).collect();
-    sorted.sort_by(f32::total_cmp);
-    let white = sorted[((sorted.len() - 1) as f32 * 0.99).round() as usize];
-    assert!(white > 0.0, "a real photo has edges");
-    assert_eq!(got.dimensions(), (481, 321));
-    let mut mismatches = 0;
-    for (&s, &g) in strength.data().iter().zip(got.as_raw()) {
-        let want = (s * 255.0 / white).round().clamp(0.0, 255.0) as u8;
-        mismatches += usize::from(want != g);
+    // Settings the detector refuses are reported before the image is read.
+    for (flag, value) in [("--levels", "7"), ("--first-level", "8")] {
+        let out = wavegate(&[
+            os("edges"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os(flag),
+            os(value),
+        ]);
+        assert_one_line_error(&out, value, &["invalid parameter"]);
     }
-    assert_eq!(mismatches, 0, "pixels differing from the reference scaling");
-    // About 1% of the pixels clip to white, and most are dark.
-    let white_px = got.as_raw().iter().filter(|&&v| v == 255).count();
-    assert!(
-        white_px > 0 && white_px < got.as_raw().len() / 50,
-        "{white_px}"
-    );
 }
 
 #[test]
@@ -149,6 +253,8 @@ fn edges_json_summary_and_wavelet_options() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
     assert_eq!(v["method"], "wavelet");
+    assert_eq!(v["wavelet"], "lazy");
+    assert_eq!(v["levels"], 1);
     assert_eq!(v["map"], "strength");
     assert_eq!(v["width"], 321);
     assert_eq!(v["height"], 481);
@@ -357,4 +463,252 @@ fn json_errors_are_one_json_object() {
     assert_eq!(out.status.code(), Some(2));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
     assert!(v["error"].as_str().unwrap().contains("gone.jpg"), "{v}");
+}
+
+// ---------------------------------------------------------------- wavelet
+
+#[test]
+fn wavelet_mosaic_png_is_the_library_mosaic() {
+    let dir = tmp();
+    let input = bundled("189080.jpg");
+    let grey = read_grey(&input, &Limits::default()).unwrap();
+    for (wavelet, boundary, levels) in [
+        (Wavelet::Haar, Boundary::Periodization, 3),
+        (Wavelet::Cdf97, Boundary::Symmetric, 2),
+        (Wavelet::Db2, Boundary::Periodization, 5),
+    ] {
+        let png = dir.path().join("mosaic.png");
+        let out = wavegate(&[
+            os("--json"),
+            os("wavelet"),
+            input.as_os_str(),
+            os("-o"),
+            png.as_os_str(),
+            os("--wavelet"),
+            os(wavelet.name()),
+            os("--boundary"),
+            os(boundary.name()),
+            os("--levels"),
+            os(&levels.to_string()),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(v["levels"], levels);
+        assert_eq!(v["wavelet"], wavelet.name());
+        let dec = wavedec2(&grey.to_f32(), wavelet, boundary, levels).unwrap();
+        let want = mosaic(&dec, &MosaicOptions::default());
+        let got = read_png(&png);
+        assert_eq!(
+            (got.width() as usize, got.height() as usize),
+            want.dims(),
+            "{wavelet:?}"
+        );
+        assert_eq!(
+            got.as_raw(),
+            want.data(),
+            "{wavelet:?} {boundary:?} {levels}"
+        );
+    }
+}
+
+#[test]
+fn wavelet_bad_input_and_levels() {
+    let dir = tmp();
+    let missing = dir.path().join("absent.pgm");
+    let png = dir.path().join("m.png");
+    let out = wavegate(&[
+        os("wavelet"),
+        missing.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "absent.pgm", &[]);
+    let corrupt = write(dir.path(), "corrupt.png", &small_png(40, 30)[..50]);
+    let out = wavegate(&[
+        os("wavelet"),
+        corrupt.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "corrupt.png", &[]);
+    // 481 x 321 allows 8 levels, not 9.
+    let input = bundled("253055.jpg");
+    let out = wavegate(&[
+        os("wavelet"),
+        input.as_os_str(),
+        os("-o"),
+        png.as_os_str(),
+        os("--levels"),
+        os("9"),
+    ]);
+    assert_one_line_error(&out, "253055.jpg", &["--levels 9", "at most 8"]);
+    assert!(!png.exists());
+    let unwritable = dir.path().join("no-dir").join("m.png");
+    let out = wavegate(&[
+        os("wavelet"),
+        input.as_os_str(),
+        os("-o"),
+        unwritable.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "no-dir", &[]);
+}
+
+// ---------------------------------------------------------------- bench edges
+
+/// Issue 2's names, in its order.
+const BENCH_NAMES: [&str; 14] = [
+    "sobel",
+    "prewitt",
+    "roberts",
+    "canny",
+    "log",
+    "wavelet",
+    "wavelet-binary",
+    "lwt-lazy",
+    "lwt-haar",
+    "lwt-db2",
+    "lwt-cdf53",
+    "lwt-cdf97",
+    "dwt-haar",
+    "dwt-db2",
+];
+
+#[test]
+fn bench_edges_json_has_every_case_with_a_consistent_spread() {
+    let dir = tmp();
+    let saved = dir.path().join("timed.png");
+    let out = wavegate(&[
+        os("--json"),
+        os("bench"),
+        os("edges"),
+        os("--size"),
+        os("96x64"),
+        os("--repeat"),
+        os("3"),
+        os("--warmup"),
+        os("1"),
+        os("--save-input"),
+        saved.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    let rows = v.as_array().expect("a JSON array");
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, BENCH_NAMES);
+    for r in rows {
+        let obj = r.as_object().unwrap();
+        assert_eq!(obj.len(), 4, "{r}");
+        let (med, min, max) = (
+            r["median_ms"].as_f64().unwrap(),
+            r["min_ms"].as_f64().unwrap(),
+            r["max_ms"].as_f64().unwrap(),
+        );
+        assert!(min >= 0.0 && min <= med && med <= max, "{r}");
+    }
+    // The saved input is the bundled photo resized, at the requested size.
+    let img = read_png(&saved);
+    assert_eq!(img.dimensions(), (96, 64));
+}
+
+#[test]
+fn bench_edges_only_some_cases() {
+    let out = wavegate(&[
+        os("--json"),
+        os("bench"),
+        os("edges"),
+        os("--size"),
+        os("40x30"),
+        os("--repeat"),
+        os("2"),
+        os("--only"),
+        os("lwt-haar,sobel"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["sobel", "lwt-haar"],
+        "issue order, not the order asked"
+    );
+}
+
+#[test]
+fn bench_edges_tables_on_a_given_image() {
+    let input = bundled("189080.jpg");
+    let out = wavegate(&[
+        os("bench"),
+        os("edges"),
+        os("--image"),
+        input.as_os_str(),
+        os("--repeat"),
+        os("1"),
+        os("--warmup"),
+        os("0"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("321x481"), "{text}");
+    let t1 = text.find("Table 1").expect("Table 1");
+    let t2 = text.find("Table 2").expect("Table 2");
+    for name in BENCH_NAMES {
+        let at = text
+            .find(&format!("  {name} "))
+            .unwrap_or_else(|| panic!("{name} missing:\n{text}"));
+        let in_t1 = at > t1 && at < t2;
+        assert_eq!(
+            in_t1,
+            !name.starts_with("lwt-") && !name.starts_with("dwt-"),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn bench_edges_bad_arguments() {
+    let dir = tmp();
+    let missing = dir.path().join("nothing-here.png");
+    let out = wavegate(&[os("bench"), os("edges"), os("--image"), missing.as_os_str()]);
+    assert_one_line_error(&out, "nothing-here.png", &[]);
+    let out = wavegate(&[os("bench"), os("edges"), os("--only"), os("sobel,fft")]);
+    assert_one_line_error(&out, "\"fft\"", &["no such case", "lwt-haar"]);
+    // --size and --image together, and a malformed size, are refused by the parser.
+    let photo = bundled("253055.jpg");
+    for args in [
+        vec![
+            os("bench"),
+            os("edges"),
+            os("--size"),
+            os("64x64"),
+            os("--image"),
+            photo.as_os_str(),
+        ],
+        vec![os("bench"), os("edges"), os("--size"), os("64by64")],
+        vec![os("bench"), os("edges"), os("--repeat"), os("0")],
+    ] {
+        let out = wavegate(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    }
 }
