@@ -35,7 +35,9 @@ const BUNDLED_NAME: &str = "tests/data/images/253055.jpg";
     after_help = "Every case runs on one thread (inside a one-thread rayon pool), on an \
     image decoded once before timing. Each case first runs its warm-up iterations, then \
     --repeat timed iterations, each timed alone; the buffers are allocated once and reused \
-    (the `_into` functions). The transforms (lwt-*, dwt-*) are one-level 2-D forward \
+    (the `_into` functions). Iterations are timed by the wall clock, or with --clock cpu by \
+    the thread's CPU time, which leaves out time spent preempted by other processes (use it \
+    on a busy machine). The transforms (lwt-*, dwt-*) are one-level 2-D forward \
     transforms (periodization mode) of the image converted once to f32. canny and log are \
     the whole detectors (smoothing to 0/255 edges); sobel, prewitt, roberts and wavelet give \
     the grey strength with its gradient; wavelet-binary adds thinning and hysteresis.\n\n\
@@ -66,6 +68,11 @@ pub struct Args {
     /// Untimed warm-up iterations per case [default: max(3, repeat / 10)].
     #[arg(long, value_name = "N")]
     pub warmup: Option<usize>,
+
+    /// Clock of the iterations: wall time, or this thread's CPU time (steadier on a busy
+    /// machine: time spent preempted by other processes is not counted).
+    #[arg(long, value_enum, default_value_t = Clock::Wall)]
+    pub clock: Clock,
 
     /// Time only these cases (comma-separated names, as --json prints them) [default: all].
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
@@ -108,6 +115,59 @@ impl FromStr for Size {
             height: parse(h, "height", limits.max_height)?,
         })
     }
+}
+
+/// The clock that times each iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Clock {
+    /// Elapsed (monotonic) time.
+    Wall,
+    /// CPU time of the timing thread (`CLOCK_THREAD_CPUTIME_ID`; Unix only).
+    Cpu,
+}
+
+impl Clock {
+    /// A reading in seconds (only differences are meaningful).
+    fn now(self, origin: Instant) -> anyhow::Result<f64> {
+        match self {
+            Clock::Wall => Ok(origin.elapsed().as_secs_f64()),
+            Clock::Cpu => thread_cpu_seconds(),
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Clock::Wall => "wall clock",
+            Clock::Cpu => "thread CPU time",
+        }
+    }
+}
+
+/// CPU time consumed so far by the calling thread.
+#[cfg(unix)]
+fn thread_cpu_seconds() -> anyhow::Result<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec that outlives the call, and
+    // CLOCK_THREAD_CPUTIME_ID is a clock id every supported Unix defines; the call only
+    // writes `ts`. (No safe std API reads a thread's CPU time; without it the timings on a
+    // busy machine include time spent preempted, 10-80x the real cost measured here.)
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        anyhow::bail!(
+            "--clock cpu: cannot read the thread CPU clock: {}",
+            std::io::Error::last_os_error()
+        );
+    }
+    Ok(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+/// CPU time consumed so far by the calling thread (not available off Unix).
+#[cfg(not(unix))]
+fn thread_cpu_seconds() -> anyhow::Result<f64> {
+    anyhow::bail!("--clock cpu needs a Unix thread CPU clock; use --clock wall")
 }
 
 /// Which of the paper's tables a case belongs to.
@@ -185,7 +245,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         let mut timings = Vec::with_capacity(cases.len());
         let mut tables = Vec::with_capacity(cases.len());
         for case in &mut cases {
-            let t = time_case(case, warmup, repeat)
+            let t = time_case(case, warmup, repeat, args.clock)
                 .with_context(|| format!("bench case {} failed", case.name))?;
             timings.push(t);
             tables.push((case.table, case.paper));
@@ -196,7 +256,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if json {
         println!("{}", serde_json::to_string(&timings)?);
     } else {
-        print_tables(&input, &source, repeat, warmup, &timings, &tables);
+        let setup = Setup {
+            source: &source,
+            repeat,
+            warmup,
+            clock: args.clock,
+        };
+        print_tables(&input, &setup, &timings, &tables);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -363,16 +429,22 @@ fn paper_transform(name: &str) -> &'static str {
     }
 }
 
-/// Warms up, then times `repeat` iterations one by one.
-fn time_case(case: &mut Case<'_>, warmup: usize, repeat: usize) -> wavegate::Result<Timing> {
+/// Warms up, then times `repeat` iterations one by one with `clock`.
+fn time_case(
+    case: &mut Case<'_>,
+    warmup: usize,
+    repeat: usize,
+    clock: Clock,
+) -> anyhow::Result<Timing> {
     for _ in 0..warmup {
         (case.run)()?;
     }
+    let origin = Instant::now();
     let mut ms = Vec::with_capacity(repeat);
     for _ in 0..repeat {
-        let start = Instant::now();
+        let start = clock.now(origin)?;
         (case.run)()?;
-        ms.push(start.elapsed().as_secs_f64() * 1e3);
+        ms.push((clock.now(origin)? - start) * 1e3);
     }
     let s = summarise(&mut ms);
     // A tenth of a microsecond is below the clock's noise; keep the JSON short.
@@ -416,19 +488,29 @@ fn summarise(ms: &mut [f64]) -> Spread {
     }
 }
 
+/// How the timings were taken, for the report header.
+struct Setup<'a> {
+    source: &'a str,
+    repeat: usize,
+    warmup: usize,
+    clock: Clock,
+}
+
 /// Prints the two tables in the paper's row order.
 fn print_tables(
     input: &Plane<u8>,
-    source: &str,
-    repeat: usize,
-    warmup: usize,
+    setup: &Setup<'_>,
     timings: &[Timing],
     tables: &[(Table, &'static str)],
 ) {
     println!(
-        "wavegate bench edges: {}x{} grey from {source}; one thread; {warmup} warm-up + {repeat} timed runs per case",
+        "wavegate bench edges: {}x{} grey from {}; one thread; {} warm-up + {} timed runs per case; {}",
         input.width(),
-        input.height()
+        input.height(),
+        setup.source,
+        setup.warmup,
+        setup.repeat,
+        setup.clock.label()
     );
     for (table, title, order) in [
         (
@@ -506,6 +588,22 @@ mod tests {
             let err = bad.parse::<Size>().unwrap_err();
             assert!(err.contains(bad), "{err}");
         }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn thread_cpu_clock_advances_with_work_not_with_sleep() {
+        let t0 = thread_cpu_seconds().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let t1 = thread_cpu_seconds().unwrap();
+        // A fixed amount of work (about 10 ms of CPU), however busy the machine is.
+        let mut x = 0u64;
+        for _ in 0..10_000_000 {
+            x = black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+        }
+        let t2 = thread_cpu_seconds().unwrap();
+        assert!(t1 - t0 < 0.02, "sleeping used {} s of CPU", t1 - t0);
+        assert!(t2 - t1 > 0.001, "the work used only {} s of CPU", t2 - t1);
     }
 
     #[test]

@@ -630,6 +630,8 @@ fn bench_edges_only_some_cases() {
         os("2"),
         os("--only"),
         os("lwt-haar,sobel"),
+        os("--clock"),
+        os("cpu"),
     ]);
     assert!(
         out.status.success(),
