@@ -128,15 +128,34 @@ fn combine_fixed<'a, T: Copy + 'a, U, const N: usize>(
 ) where
     f32: From<T>,
 {
+    const LANES: usize = 8;
     let w = out.len();
     let rows: [&[T]; N] = std::array::from_fn(|i| &src(i)[..w]);
     let k: [f32; N] = std::array::from_fn(|i| taps[i]);
-    for (x, o) in out.iter_mut().enumerate() {
+    // Blocks of eight outputs whose sums live in one register: the loop over the lanes is
+    // what the compiler turns into one vector operation per tap.
+    let blocks = w / LANES;
+    for b in 0..blocks {
+        let x0 = b * LANES;
+        let mut acc = [0.0f32; LANES];
+        for i in 0..N {
+            let r: &[T; LANES] = rows[i][x0..x0 + LANES]
+                .try_into()
+                .expect("a slice of LANES samples"); // cannot fail: the range has LANES items
+            for (a, &p) in acc.iter_mut().zip(r) {
+                *a += f32::from(p) * k[i];
+            }
+        }
+        for (o, &a) in out[x0..x0 + LANES].iter_mut().zip(&acc) {
+            *o = store(a);
+        }
+    }
+    for x in blocks * LANES..w {
         let mut acc = 0.0f32;
         for i in 0..N {
             acc += f32::from(rows[i][x]) * k[i];
         }
-        *o = store(acc);
+        out[x] = store(acc);
     }
 }
 
