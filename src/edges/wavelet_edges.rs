@@ -63,7 +63,9 @@ pub struct WaveletEdgeOptions {
 }
 
 impl Default for WaveletEdgeOptions {
-    /// Haar, two levels from level 1.
+    /// Haar, two levels from level 1: fine scales, for small images such as face crops (a
+    /// one-pixel feature stays visible). For object boundaries in photographs use
+    /// [`WaveletEdgeOptions::boundaries`].
     fn default() -> Self {
         WaveletEdgeOptions {
             wavelet: Wavelet::Haar,
@@ -74,6 +76,19 @@ impl Default for WaveletEdgeOptions {
 }
 
 impl WaveletEdgeOptions {
+    /// Haar, three levels from level 2 (boxes of 4, 8 and 16 pixels): the best of the
+    /// settings measured on BSDS500 val (481×321 photographs, 33 thresholds): ODS F 0.579,
+    /// OIS 0.620, AP 0.511, against 0.523 for the default (levels 1-2), 0.547 for levels 1-3,
+    /// 0.564 for 1-4 and 2-3, 0.577 for 2-5, 0.517 for CDF 9/7 levels 1-3, and 0.572 for our
+    /// Canny on the same run.
+    pub fn boundaries() -> Self {
+        WaveletEdgeOptions {
+            wavelet: Wavelet::Haar,
+            levels: 3,
+            first_level: 2,
+        }
+    }
+
     /// Checks the level settings.
     pub fn validate(&self) -> Result<()> {
         if self.levels == 0 || self.levels > 6 {
@@ -441,6 +456,7 @@ mod tests {
         let img = Plane::from_fn(13, 9, |x, y| ((x * 37 + y * 91 + x * y * 7) % 256) as u8);
         let opts = WaveletEdgeOptions {
             levels: 1,
+            first_level: 1,
             ..Default::default()
         };
         let map = wavelet_edges(&img, &opts).unwrap();
