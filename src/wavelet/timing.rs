@@ -34,25 +34,41 @@ mod tests {
         let grey = img.map(|v| v as u8);
         let mut ws = crate::edges::wavelet_edges::WaveletEdgeWorkspace::new();
         let mut map = crate::edges::EdgeMap::new(0, 0);
-        for (w, levels) in [
-            (Wavelet::Haar, 1),
-            (Wavelet::Haar, 2),
-            (Wavelet::Haar, 3),
-            (Wavelet::Cdf97, 2),
-        ] {
-            let o = crate::edges::wavelet_edges::WaveletEdgeOptions {
-                wavelet: w,
-                levels,
-                first_level: 1,
-            };
-            let ms = median_ms(
-                || {
-                    crate::edges::wavelet_edges::wavelet_edges_into(&grey, &o, &mut ws, &mut map)
-                        .unwrap()
+        use crate::edges::wavelet_edges::{
+            WaveletBinaryWorkspace, WaveletEdgeOptions, wavelet_binary_into, wavelet_edges_into,
+        };
+        let presets = [
+            ("default", WaveletEdgeOptions::default()),
+            ("boundaries", WaveletEdgeOptions::boundaries()),
+            (
+                "haar-1",
+                WaveletEdgeOptions {
+                    levels: 1,
+                    ..Default::default()
                 },
+            ),
+            (
+                "cdf97-2",
+                WaveletEdgeOptions {
+                    wavelet: Wavelet::Cdf97,
+                    ..Default::default()
+                },
+            ),
+        ];
+        let mut bws = WaveletBinaryWorkspace::new();
+        let mut bin = Plane::new(0, 0);
+        for (name, o) in &presets {
+            let ms = median_ms(
+                || wavelet_edges_into(&grey, o, &mut ws, &mut map).unwrap(),
                 51,
             );
-            println!("edges {:6} levels {levels} {ms:.4} ms", w.name());
+            let bms = median_ms(
+                || {
+                    wavelet_binary_into(&grey, o, None, &mut bws, &mut bin).unwrap();
+                },
+                31,
+            );
+            println!("edges {name:10} strength {ms:.4} ms, binary {bms:.4} ms");
         }
         for w in [Wavelet::Haar, Wavelet::Db2] {
             let b = Boundary::Periodization;
