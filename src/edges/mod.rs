@@ -213,8 +213,8 @@ pub fn soft_boundaries(method: Method, input: &Plane<u8>) -> crate::Result<Plane
 ///
 /// The thinned strength — [`nms::non_max_suppression`] of [`detect`] (for Canny: of the
 /// smoothed Sobel map, so the benchmark's threshold sweep plays the role of Canny's
-/// thresholds; for the wavelet detector: of [`wavelet_edges::wavelet_edges`] with default
-/// options), and for LoG the zero-crossing strength, already thin — divided by its
+/// thresholds; for the wavelet detector: of [`wavelet_edges::wavelet_edges`] with the
+/// [`wavelet_edges::WaveletEdgeOptions::boundaries`] preset), and for LoG the zero-crossing strength, already thin — divided by its
 /// `saturation_quantile` among the nonzero pixels (from the 1024-bin histogram of
 /// [`hysteresis::auto_thresholds_with`]) and clamped to 1. A map without any edge is all 0.
 pub fn soft_boundaries_with(
@@ -230,7 +230,15 @@ pub fn soft_boundaries_with(
             expected: "a fraction in (0, 1]",
         });
     }
-    let map = detect(method, input)?;
+    // Natural-image boundaries are coarser than face features: the benchmark scores the
+    // wavelet detector with its boundary preset (levels 2-4), which measured ODS 0.579 on
+    // BSDS val against 0.523 for the face-oriented default (levels 1-2).
+    let map = match method {
+        Method::Wavelet => {
+            wavelet_edges::wavelet_edges(input, &wavelet_edges::WaveletEdgeOptions::boundaries())?
+        }
+        _ => detect(method, input)?,
+    };
     let mut thin = match method {
         Method::Log => map.strength,
         _ => nms::non_max_suppression(&map),
