@@ -72,43 +72,56 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
         map.gx.dims(),
         map.gy.dims()
     );
-    out.reshape(w, h, 0.0);
+    crate::edges::fit(out, w, h, 0.0);
     if w < 3 || h < 3 {
+        out.data_mut().fill(0.0);
         return;
     }
     if mode == NmsMode::Interpolated {
+        out.data_mut().fill(0.0);
         interpolated(map, out);
         return;
     }
+    // The frame is 0; every interior pixel is written below.
+    out.row_mut(0).fill(0.0);
+    out.row_mut(h - 1).fill(0.0);
     let s = map.strength.data();
+    let n = w - 2;
     for y in 1..h - 1 {
-        let gx_row = map.gx.row(y);
-        let gy_row = map.gy.row(y);
-        let up = &s[(y - 1) * w..y * w];
-        let mid = &s[y * w..(y + 1) * w];
-        let down = &s[(y + 1) * w..(y + 2) * w];
+        // Every neighbour as a slice of the same length n, so that the loop has no bounds
+        // checks and vectorises: all four sectors are compared, then one is selected (on
+        // natural images the sector is unpredictable, so selects beat branches widely).
+        let row = |yy: usize, dx: usize| &s[yy * w + dx..yy * w + dx + n];
+        let (ul, u, ur) = (row(y - 1, 0), row(y - 1, 1), row(y - 1, 2));
+        let (l, c, r) = (row(y, 0), row(y, 1), row(y, 2));
+        let (dl, d, dr) = (row(y + 1, 0), row(y + 1, 1), row(y + 1, 2));
+        let gx = &map.gx.row(y)[1..=n];
+        let gy = &map.gy.row(y)[1..=n];
         let out_row = out.row_mut(y);
-        for x in 1..w - 1 {
-            let v = mid[x];
-            if v <= 0.0 {
-                continue; // zero (or negative/NaN) strength never survives as an edge
-            }
-            let (gx, gy) = (gx_row[x], gy_row[x]);
-            let (ax, ay) = (gx.abs(), gy.abs());
+        out_row[0] = 0.0;
+        out_row[w - 1] = 0.0;
+        let o = &mut out_row[1..=n];
+        for k in 0..n {
+            // Every load and comparison unconditional, combined with non-short-circuit `&`
+            // and `|`, so that the loop if-converts into vector selects.
+            let (gxk, gyk, v) = (gx[k], gy[k], c[k]);
+            let (east, west, south, north) = (r[k], l[k], d[k], u[k]);
+            let (se, nw, sw, ne) = (dr[k], ul[k], dl[k], ur[k]);
+            let (ax, ay) = (gxk.abs(), gyk.abs());
             // A zero gradient counts as horizontal, as atan2(0, 0) = 0 does.
-            let (n1, n2) = if ay < TAN_22_5 * ax || ay == 0.0 {
-                (mid[x - 1], mid[x + 1])
-            } else if ay > TAN_67_5 * ax {
-                (up[x], down[x])
-            } else if (gx > 0.0) == (gy > 0.0) {
-                // Gradient towards down-right (y grows downwards) or up-left.
-                (down[x + 1], up[x - 1])
-            } else {
-                (down[x - 1], up[x + 1])
-            };
-            if v >= n1 && v >= n2 {
-                out_row[x] = v;
-            }
+            let horizontal = (ay < TAN_22_5 * ax) | (ay == 0.0);
+            let vertical = ay > TAN_67_5 * ax;
+            // Same signs: gradient towards down-right (y grows downwards) or up-left.
+            let same_sign = (gxk > 0.0) == (gyk > 0.0);
+            let d1 = if same_sign { se } else { sw };
+            let d2 = if same_sign { nw } else { ne };
+            let a1 = if vertical { south } else { d1 };
+            let a2 = if vertical { north } else { d2 };
+            let n1 = if horizontal { east } else { a1 };
+            let n2 = if horizontal { west } else { a2 };
+            // Zero, negative or NaN strength never survives.
+            let keep = (v > 0.0) & (v >= n1) & (v >= n2);
+            o[k] = if keep { v } else { 0.0 };
         }
     }
 }
