@@ -15,8 +15,10 @@ For each size it runs `target/release/wavegate bench edges --size WxH --json
 and writes the exact grey input it timed; OpenCV (cv2.setNumThreads(1)) and PyWavelets are
 then timed on that same file, each call timed alone after a warm-up, median/min/max in ms.
 A ratio below 1 means wavegate is faster. The min column is the steadier one on a busy
-machine (it compares the runs least disturbed by other processes); the imageproc rows come
-from criterion, whose "min-max" is the confidence interval of its median.
+machine (it compares the runs least disturbed by other processes), and `--clock cpu` times every call by the
+thread's CPU time (wavegate's `--clock cpu`, Python's time.thread_time), which leaves out
+time spent preempted. The imageproc rows come from criterion (wall clock), whose "min-max"
+is the confidence interval of its median.
 """
 
 import argparse
@@ -40,15 +42,19 @@ except ImportError as e:  # pragma: no cover - set-up problem, not a bench resul
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def timed(fn, repeat, warmup):
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+
+
+def timed(fn, repeat, warmup, clock):
     """Median, min, max in ms of `repeat` calls of fn(), after `warmup` untimed calls."""
+    now = CLOCKS[clock]
     for _ in range(warmup):
         fn()
     ms = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = now()
         fn()
-        ms.append((time.perf_counter() - t0) * 1e3)
+        ms.append((now() - t0) * 1e3)
     return {"median_ms": statistics.median(ms), "min_ms": min(ms), "max_ms": max(ms)}
 
 
@@ -152,9 +158,10 @@ def imageproc_from_criterion(size):
     return out
 
 
-def run_size(exe, size, repeat, warmup, tmp, log_sigma, canny_sigma):
+def run_size(exe, size, repeat, warmup, tmp, log_sigma, canny_sigma, clock):
     png = os.path.join(tmp, f"input-{size}.png")
-    cmd = [exe, "bench", "edges", "--size", size, "--repeat", str(repeat), "--json", "--save-input", png]
+    cmd = [exe, "bench", "edges", "--size", size, "--repeat", str(repeat), "--json", "--save-input", png,
+           "--clock", clock]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         sys.exit(f"peers.py: {' '.join(cmd)} failed: {proc.stderr.strip() or proc.stdout.strip()}")
@@ -164,7 +171,7 @@ def run_size(exe, size, repeat, warmup, tmp, log_sigma, canny_sigma):
         sys.exit(f"peers.py: cannot read {png}")
     peers = {}
     for name, (label, fn) in opencv_cases(img, log_sigma, canny_sigma).items():
-        peers[name] = (label, timed(fn, repeat, warmup))
+        peers[name] = (label, timed(fn, repeat, warmup, clock))
     peers.update(imageproc_from_criterion(size))
     return ours, peers
 
@@ -218,6 +225,8 @@ def main():
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--log-sigma", type=float, default=2.0, help="σ of the OpenCV LoG peer (match ours)")
     ap.add_argument("--canny-sigma", type=float, default=1.4, help="σ of the blurred OpenCV Canny peer (match ours)")
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                    help="wall time, or the thread's CPU time (steadier on a busy machine)")
     ap.add_argument("--json", action="store_true", help="also print all raw timings as JSON")
     args = ap.parse_args()
     if not os.path.exists(args.wavegate):
@@ -227,12 +236,15 @@ def main():
     raw = {}
     print(f"Machine: {cpu_model()}; {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; "
           f"OpenCV {cv2.__version__}, PyWavelets {pywt.__version__}, NumPy {np.__version__}, "
-          f"Python {platform.python_version()}; {args.repeat} timed runs per case.")
+          f"Python {platform.python_version()}; {args.repeat} timed runs per case; "
+          f"{'thread CPU time' if args.clock == 'cpu' else 'wall clock'}; load average "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs.")
     print()
     with tempfile.TemporaryDirectory() as tmp:
         for size in args.sizes.split(","):
             ours, peers = run_size(
-                args.wavegate, size.strip(), args.repeat, args.warmup, tmp, args.log_sigma, args.canny_sigma
+                args.wavegate, size.strip(), args.repeat, args.warmup, tmp, args.log_sigma, args.canny_sigma,
+                args.clock,
             )
             print(markdown(size.strip(), ours, peers))
             print()
