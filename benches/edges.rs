@@ -16,14 +16,13 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use wavegate::edges::canny::{Canny, CannyOptions, CannyScratch};
-use wavegate::edges::hysteresis::{auto_thresholds, hysteresis_into};
 use wavegate::edges::log::{LogDetector, LogOptions, LogScratch};
-use wavegate::edges::nms::non_max_suppression_into;
 use wavegate::edges::prewitt::prewitt_into;
 use wavegate::edges::roberts::{RobertsOptions, roberts_into};
 use wavegate::edges::sobel::{GradientOptions, GradientScratch, sobel_gradients_into, sobel_into};
 use wavegate::edges::wavelet_edges::{
-    WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_edges_into,
+    WaveletBinaryWorkspace, WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_binary_into,
+    wavelet_edges_into,
 };
 use wavegate::edges::{EdgeMap, IntGradients};
 use wavegate::imageio::{Limits, from_gray_image, read_grey, to_gray_image};
@@ -90,14 +89,9 @@ fn detectors(c: &mut Criterion) {
     group.bench_function("wavelet", |b| {
         b.iter(|| wavelet_edges_into(black_box(&grey), &options, &mut ws, &mut map))
     });
-    let mut thinned = Plane::new(0, 0);
+    let mut ws = WaveletBinaryWorkspace::new();
     group.bench_function("wavelet-binary", |b| {
-        b.iter(|| {
-            wavelet_edges_into(black_box(&grey), &options, &mut ws, &mut map)
-                .expect("default options are valid");
-            non_max_suppression_into(&map, &mut thinned);
-            hysteresis_into(&thinned, auto_thresholds(&thinned), &mut edges);
-        })
+        b.iter(|| wavelet_binary_into(black_box(&grey), &options, None, &mut ws, &mut edges))
     });
     group.finish();
 }

@@ -11,14 +11,13 @@ use anyhow::Context;
 use std::hint::black_box;
 use wavegate::edges::EdgeMap;
 use wavegate::edges::canny::{Canny, CannyOptions, CannyScratch};
-use wavegate::edges::hysteresis::{auto_thresholds, hysteresis_into};
 use wavegate::edges::log::{LogDetector, LogOptions, LogScratch};
-use wavegate::edges::nms::non_max_suppression_into;
 use wavegate::edges::prewitt::prewitt_into;
 use wavegate::edges::roberts::{RobertsOptions, roberts_into};
 use wavegate::edges::sobel::{GradientOptions, GradientScratch, sobel_into};
 use wavegate::edges::wavelet_edges::{
-    WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_edges_into,
+    WaveletBinaryWorkspace, WaveletEdgeOptions, WaveletEdgeWorkspace, wavelet_binary_into,
+    wavelet_edges_into,
 };
 use wavegate::imageio::{Limits, decode_grey, from_gray_image, read_grey, to_gray_image};
 use wavegate::plane::Plane;
@@ -362,16 +361,15 @@ fn cases<'a>(input: &'a Plane<u8>, input_f32: &'a Plane<f32>) -> anyhow::Result<
     });
 
     let options = WaveletEdgeOptions::default();
-    let (mut ws, mut map) = (WaveletEdgeWorkspace::new(), EdgeMap::new(0, 0));
-    let (mut thinned, mut edges) = (Plane::new(0, 0), Plane::new(0, 0));
+    let (mut ws, mut edges) = (WaveletBinaryWorkspace::new(), Plane::new(0, 0));
     out.push(Case {
         name: "wavelet-binary",
         table: Table::Detectors,
         paper: "proposed + thin + hysteresis",
         run: Box::new(move || {
-            wavelet_edges_into(input, &options, &mut ws, &mut map)?;
-            non_max_suppression_into(&map, &mut thinned);
-            hysteresis_into(&thinned, auto_thresholds(&thinned), &mut edges);
+            black_box(wavelet_binary_into(
+                input, &options, None, &mut ws, &mut edges,
+            )?);
             black_box(&edges);
             Ok(())
         }),

@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::bail;
-use wavegate::edges::hysteresis::{auto_thresholds, hysteresis};
-use wavegate::edges::nms::non_max_suppression;
-use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
+use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_binary, wavelet_edges};
 use wavegate::edges::{Method, binary, detect};
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
@@ -216,19 +214,15 @@ fn strength_map(
     })
 }
 
-/// The 0/255 edge map of `method` (default settings, `options` for the wavelet): for the
-/// wavelet, its strength thinned along the gradient and thresholded by hysteresis with
-/// thresholds from the strength histogram.
+/// The 0/255 edge map of `method` (default settings, `options` for the wavelet, whose
+/// thresholds come from the histogram of its thinned strength).
 fn binary_map(
     method: Method,
     grey: &Plane<u8>,
     options: &WaveletEdgeOptions,
 ) -> wavegate::Result<Plane<u8>> {
     match method {
-        Method::Wavelet => {
-            let thinned = non_max_suppression(&wavelet_edges(grey, options)?);
-            Ok(hysteresis(&thinned, auto_thresholds(&thinned)))
-        }
+        Method::Wavelet => wavelet_binary(grey, options, None),
         other => binary(other, grey),
     }
 }
