@@ -316,6 +316,9 @@ fn probe_features(f: &NormalisedFace) -> Vec<f32> {
         o.lbp_weight = p[0];
         o.lbp_cell = p[1] as usize;
     }
+    if let Ok(v) = std::env::var("WAVEGATE_LEVELS") {
+        o.edges.levels = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("WAVEGATE_POW") {
         o.power = v.parse().unwrap();
     }
@@ -784,6 +787,9 @@ fn protocols() {
     }
     if let Ok(r) = std::env::var("WAVEGATE_REG") {
         options.regularisation = r.parse().unwrap();
+    }
+    if std::env::var("WAVEGATE_WHITEN").is_ok() {
+        options.whitening = wavegate::subspace::Whitening::Whiten;
     }
     if std::env::var("WAVEGATE_PROJ").as_deref() == Ok("pca") {
         options.projection = wavegate::subspace::Projection::Pca;
