@@ -82,9 +82,16 @@ pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u
     let header = ImageReader::with_format(BufReader::new(Cursor::new(bytes)), format);
     let (width, height) = header.into_dimensions().map_err(|e| Error::Decode {
         path: path.into(),
-        reason: e.to_string(),
+        reason: one_line(&e.to_string()),
     })?;
     check_limits(path, width, height, limits)?;
+    if format == ImageFormat::Jpeg && !jpeg_has_end_marker(bytes) {
+        // The JPEG decoder pads a scan that was cut short with grey rows instead of failing.
+        return Err(Error::Decode {
+            path: path.into(),
+            reason: "JPEG is truncated (no end-of-image marker after the last scan)".into(),
+        });
+    }
 
     let mut reader = ImageReader::with_format(BufReader::new(Cursor::new(bytes)), format);
     let mut decoder_limits = image::Limits::default();
@@ -101,16 +108,33 @@ pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u
         },
         image::ImageError::Unsupported(u) => Error::Decode {
             path: path.into(),
-            reason: format!("unsupported variant of {format:?}: {u}"),
+            reason: one_line(&format!("unsupported variant of {format:?}: {u}")),
         },
         other => Error::Decode {
             path: path.into(),
-            reason: other.to_string(),
+            reason: one_line(&other.to_string()),
         },
     })?;
     let luma = decoded.into_luma8();
     let (w, h) = luma.dimensions();
     Plane::from_vec(w as usize, h as usize, luma.into_raw())
+}
+
+/// True when an end-of-image marker (FF D9) follows the last start-of-scan (FF DA).
+///
+/// Inside entropy-coded data every FF byte is stuffed (FF 00), so an FF D9 after the last
+/// scan header can only be the real end marker; an embedded thumbnail's marker comes before.
+fn jpeg_has_end_marker(bytes: &[u8]) -> bool {
+    let last = |marker: u8| bytes.windows(2).rposition(|w| w == [0xFF, marker]);
+    match (last(0xDA), last(0xD9)) {
+        (Some(scan), Some(end)) => end > scan,
+        _ => false,
+    }
+}
+
+/// Decoder messages can span lines; errors are printed on one.
+fn one_line(message: &str) -> String {
+    message.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 fn check_limits(path: &Path, width: u32, height: u32, limits: &Limits) -> Result<()> {

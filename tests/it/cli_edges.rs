@@ -358,7 +358,6 @@ fn truncated_jpeg_header() {
 /// `imageio` (not this area); un-ignore when it checks for the JPEG end-of-image marker and
 /// trims decoder messages.
 #[test]
-#[ignore = "imageio: truncated JPEG scan data decodes silently; decoder messages end in a newline"]
 fn truncated_jpeg_data() {
     let dir = tmp();
     let full = std::fs::read(bundled("253055.jpg")).unwrap();

@@ -110,10 +110,7 @@ pub fn write_det_png(path: impl AsRef<Path>, curves: &[(&str, &[OperatingPoint])
     img.save_with_format(path, image::ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Io {
-                path: path.into(),
-                source: std::io::Error::other(other.to_string()),
-            },
+            other => Error::io(path, std::io::Error::other(other.to_string())),
         })
 }
 
