@@ -92,15 +92,20 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         );
     } else {
         println!(
-            "{} line segments; rows: brows {:?} eyes {:?} nose {:?} mouth {:?}; faces found {}; wrote {}",
+            "{} line segments; rows: brows {} eyes {} nose {} mouth {}; faces found {}; wrote {}",
             map.segments.len(),
-            profiles.features.brows,
-            profiles.features.eyes,
-            profiles.features.nose,
-            profiles.features.mouth,
+            row_text(profiles.features.brows),
+            row_text(profiles.features.eyes),
+            row_text(profiles.features.nose),
+            row_text(profiles.features.mouth),
             face.faces_found,
             args.output.display()
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A feature row for people: its crop row, or "not found".
+fn row_text(row: Option<impl std::fmt::Display>) -> String {
+    row.map_or_else(|| "not found".to_string(), |r| r.to_string())
 }
