@@ -7,7 +7,7 @@
 //! `0..(n + F - 1)/2`) or `cA[o] = Σ_j h[j]·x[(2o + F/2 - j) mod n']` on the periodic signal
 //! (`'periodization'`, `n'` = `n` rounded up to even by repeating the last sample).
 
-use super::lift2d::{Level2d, check_level2, check_nonempty};
+use super::lift2d::{Level2d, check_level2, check_nonempty, separable_forward};
 use super::lifting::{Level1d, check_level, mirror};
 use super::{Boundary, Wavelet, coeff_len};
 use crate::error::{Error, Result};
@@ -363,36 +363,19 @@ pub fn dwt2_into(
     let ny = coeff_len(h, wavelet, boundary);
     out.reshape_bands(nx, ny, w, h);
     let sc = &mut out.scratch;
-    sc.low.resize(nx * h, 0.0);
-    sc.high.resize(nx * h, 0.0);
-    for y in 0..h {
-        analysis_lanes(
-            wavelet,
-            boundary,
-            input.row(y),
-            w,
-            1,
-            &mut sc.low[y * nx..(y + 1) * nx],
-            &mut sc.high[y * nx..(y + 1) * nx],
-        );
-    }
-    analysis_lanes(
-        wavelet,
-        boundary,
-        &sc.low,
-        h,
+    separable_forward(
+        input,
         nx,
-        out.approx.data_mut(),
-        out.horizontal.data_mut(),
-    );
-    analysis_lanes(
-        wavelet,
-        boundary,
-        &sc.high,
-        h,
-        nx,
-        out.vertical.data_mut(),
-        out.diagonal.data_mut(),
+        [&mut sc.low, &mut sc.high],
+        [
+            out.approx.data_mut(),
+            out.horizontal.data_mut(),
+            out.vertical.data_mut(),
+            out.diagonal.data_mut(),
+        ],
+        |src, len, stride, low, high| {
+            analysis_lanes(wavelet, boundary, src, len, stride, low, high)
+        },
     );
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! `i32`, so the transform stays reversible for every input (values stay exact without
 //! wrapping while |x| < 2^29 per level).
 
-use super::lift2d::{Level2d, check_level2, check_nonempty};
+use super::lift2d::{Level2d, check_level2, check_nonempty, separable_forward};
 use super::lifting::{Ext, Level1d, Work, check_level, map_index, margin, mirror};
 use super::{Boundary, Wavelet, coeff_len};
 use crate::error::{Error, Result};
@@ -243,36 +243,18 @@ pub fn lwt2_53_int(input: &Plane<i32>, boundary: Boundary) -> Result<Level2d<i32
     let mut out = Level2d::new();
     out.reshape_bands(nx, ny, w, h);
     let mut work = Work::default();
-    let mut low = vec![0; nx * h];
-    let mut high = vec![0; nx * h];
-    for y in 0..h {
-        forward_lanes(
-            boundary,
-            input.row(y),
-            w,
-            1,
-            &mut work,
-            &mut low[y * nx..(y + 1) * nx],
-            &mut high[y * nx..(y + 1) * nx],
-        );
-    }
-    forward_lanes(
-        boundary,
-        &low,
-        h,
+    let (mut low, mut high) = (Vec::new(), Vec::new());
+    separable_forward(
+        input,
         nx,
-        &mut work,
-        out.approx.data_mut(),
-        out.horizontal.data_mut(),
-    );
-    forward_lanes(
-        boundary,
-        &high,
-        h,
-        nx,
-        &mut work,
-        out.vertical.data_mut(),
-        out.diagonal.data_mut(),
+        [&mut low, &mut high],
+        [
+            out.approx.data_mut(),
+            out.horizontal.data_mut(),
+            out.vertical.data_mut(),
+            out.diagonal.data_mut(),
+        ],
+        |src, len, stride, lo, hi| forward_lanes(boundary, src, len, stride, &mut work, lo, hi),
     );
     Ok(out)
 }

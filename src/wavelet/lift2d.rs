@@ -143,41 +143,46 @@ pub fn lwt2_into(
         _ => {}
     }
     let sc = &mut out.scratch;
-    sc.low.resize(nx * h, 0.0);
-    sc.high.resize(nx * h, 0.0);
-    for y in 0..h {
-        forward_lanes(
-            wavelet,
-            boundary,
-            input.row(y),
-            w,
-            1,
-            &mut sc.work,
-            &mut sc.low[y * nx..(y + 1) * nx],
-            &mut sc.high[y * nx..(y + 1) * nx],
-        );
-    }
-    forward_lanes(
-        wavelet,
-        boundary,
-        &sc.low,
-        h,
+    let work = &mut sc.work;
+    separable_forward(
+        input,
         nx,
-        &mut sc.work,
-        out.approx.data_mut(),
-        out.horizontal.data_mut(),
-    );
-    forward_lanes(
-        wavelet,
-        boundary,
-        &sc.high,
-        h,
-        nx,
-        &mut sc.work,
-        out.vertical.data_mut(),
-        out.diagonal.data_mut(),
+        [&mut sc.low, &mut sc.high],
+        [
+            out.approx.data_mut(),
+            out.horizontal.data_mut(),
+            out.vertical.data_mut(),
+            out.diagonal.data_mut(),
+        ],
+        |src, len, stride, low, high| {
+            forward_lanes(wavelet, boundary, src, len, stride, work, low, high)
+        },
     );
     Ok(())
+}
+
+/// The separable 2-D analysis shared by the lifting, filter-bank and integer transforms:
+/// `lanes(src, len, stride, low, high)` splits `len` samples `stride` apart into low and
+/// high halves; it runs over every row into `halves` (each `nx` wide), then down the
+/// columns of both halves into `[approx, horizontal, vertical, diagonal]`.
+pub(crate) fn separable_forward<T: Copy + Default>(
+    input: &Plane<T>,
+    nx: usize,
+    halves: [&mut Vec<T>; 2],
+    bands: [&mut [T]; 4],
+    mut lanes: impl FnMut(&[T], usize, usize, &mut [T], &mut [T]),
+) {
+    let (w, h) = input.dims();
+    let [low, high] = halves;
+    low.resize(nx * h, T::default());
+    high.resize(nx * h, T::default());
+    for y in 0..h {
+        let rows = y * nx..(y + 1) * nx;
+        lanes(input.row(y), w, 1, &mut low[rows.clone()], &mut high[rows]);
+    }
+    let [approx, horizontal, vertical, diagonal] = bands;
+    lanes(low, h, nx, approx, horizontal);
+    lanes(high, h, nx, vertical, diagonal);
 }
 
 pub(crate) fn check_level2<T: Copy>(
