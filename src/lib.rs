@@ -13,6 +13,7 @@ pub mod gallery;
 pub mod imageio;
 pub mod matcher;
 pub mod plane;
+pub mod predict;
 pub mod subspace;
 pub mod wavelet;
 
