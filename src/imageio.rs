@@ -48,10 +48,10 @@ pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
     let path = path.as_ref();
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
-        return Err(Error::Invalid(format!(
-            "{}: is a directory, expected an image file",
-            path.display()
-        )));
+        return Err(Error::PathKind {
+            path: path.into(),
+            expected: "an image file, not a directory",
+        });
     }
     if meta.len() == 0 {
         return Err(Error::Decode {
@@ -174,15 +174,18 @@ pub fn write_png_grey(path: impl AsRef<Path>, plane: &Plane<u8>) -> Result<()> {
         plane.data().to_vec(),
     )
     .ok_or_else(|| {
-        Error::Invalid(format!(
-            "{}: plane size does not fit an image",
+        Error::Internal(format!(
+            "{}: plane size does not match its data",
             path.display()
         ))
     })?;
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::Encode {
+                path: path.into(),
+                reason: other.to_string(),
+            },
         })
 }
 
@@ -192,7 +195,10 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::Encode {
+                path: path.into(),
+                reason: other.to_string(),
+            },
         })
 }
 

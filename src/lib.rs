@@ -5,6 +5,8 @@
 //! strength; [`face`] detects, aligns and describes faces; [`subspace`] projects them;
 //! [`matcher`] compares templates; [`gallery`] stores enrolled staff; [`eval`] measures it all.
 
+#![deny(missing_docs)]
+
 pub mod edges;
 pub mod error;
 pub mod eval;
@@ -12,6 +14,7 @@ pub mod face;
 pub mod gallery;
 pub mod imageio;
 pub mod matcher;
+pub mod metrics;
 pub mod plane;
 pub mod predict;
 pub mod subspace;

@@ -98,9 +98,10 @@ pub fn eye_similarity(from: &EyePair, to: &EyePair) -> Result<Similarity2<f64>> 
     );
     let (fl, tl) = (f.norm(), t.norm());
     if !(fl > 1e-6 && tl > 1e-6 && fl.is_finite() && tl.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "eye points {from:?} -> {to:?} do not define a transform (eyes coincide)"
-        )));
+        return Err(Error::Degenerate {
+            what: format!("eye points {from:?} -> {to:?}"),
+            reason: "do not define a transform (eyes coincide)".into(),
+        });
     }
     let scale = tl / fl;
     let angle = t.y.atan2(t.x) - f.y.atan2(f.x);
@@ -154,7 +155,10 @@ pub fn align_crop_into(
 ) -> Result<()> {
     geometry.validate()?;
     if image.width() == 0 || image.height() == 0 {
-        return Err(Error::Invalid("cannot align an empty image".into()));
+        return Err(Error::Empty {
+            what: "image to align",
+            expected: "at least 1x1 pixels",
+        });
     }
     let to_crop = eye_similarity(eyes, &geometry.eyes)?;
     let back = to_crop.inverse();

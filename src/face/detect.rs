@@ -139,11 +139,11 @@ impl FaceDetector {
             return Ok(Vec::new());
         }
         if (w as u64) * (h as u64) > self.options.max_frame_pixels {
-            return Err(Error::Invalid(format!(
-                "frame is {w}x{h} = {} pixels, over the detector's limit of {} pixels",
-                w as u64 * h as u64,
-                self.options.max_frame_pixels
-            )));
+            return Err(Error::Shape {
+                what: "frame for face detection",
+                expected: format!("at most {} pixels", self.options.max_frame_pixels),
+                got: format!("{w}x{h} = {} pixels", w as u64 * h as u64),
+            });
         }
         let short = w.min(h) as f32;
         // Scale so that a face of min_face pixels fills the 40 px window.
@@ -151,11 +151,14 @@ impl FaceDetector {
         let sw = ((w as f32 * scale).round() as u32).max(1);
         let sh = ((h as f32 * scale).round() as u32).max(1);
         if u64::from(sw) * u64::from(sh) > self.options.max_frame_pixels {
-            return Err(Error::Invalid(format!(
-                "frame {w}x{h} would be scanned at {sw}x{sh} for faces from {} px, over the \
-                 detector's limit of {} pixels (raise min_face)",
-                self.options.min_face, self.options.max_frame_pixels
-            )));
+            return Err(Error::Shape {
+                what: "frame as scanned for the smallest faces (raise min_face)",
+                expected: format!("at most {} pixels", self.options.max_frame_pixels),
+                got: format!(
+                    "{w}x{h} scanned at {sw}x{sh} for faces from {} px",
+                    self.options.min_face
+                ),
+            });
         }
         if sw.min(sh) < WINDOW || short < self.options.min_face as f32 {
             // No face of the searched sizes fits in this frame.

@@ -164,7 +164,10 @@ pub fn tan_triggs_into(
     options.validate()?;
     let (w, h) = input.dims();
     if w == 0 || h == 0 {
-        return Err(Error::Invalid("cannot normalise an empty image".into()));
+        return Err(Error::Empty {
+            what: "image to normalise",
+            expected: "at least 1x1 pixels",
+        });
     }
     scratch.gamma.reshape(w, h, 0.0);
     for (g, &v) in scratch.gamma.data_mut().iter_mut().zip(input.data()) {

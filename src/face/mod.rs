@@ -222,7 +222,10 @@ impl FacePipeline {
     /// Aligns the given eye positions to the canonical crop and normalises illumination.
     pub fn normalise_at(&mut self, image: &Plane<u8>, eyes: &EyePair) -> Result<Plane<f32>> {
         if image.width() == 0 || image.height() == 0 {
-            return Err(Error::Invalid("cannot normalise an empty image".into()));
+            return Err(Error::Empty {
+                what: "image to normalise",
+                expected: "at least 1x1 pixels",
+            });
         }
         align::align_crop_into(image, eyes, &self.options.crop, &mut self.aligned)?;
         let mut out = Plane::new(self.options.crop.width, self.options.crop.height);

@@ -17,9 +17,9 @@
 //! [`conservative_default`] and the record says why.
 
 use crate::error::Result;
-use crate::eval::biometric::threshold_for_fmr;
 use crate::gallery::manifest::{ThresholdSource, Thresholds};
 use crate::matcher::{MatcherIndex, StaffId, Template};
+use crate::metrics::biometric::threshold_for_fmr;
 use crate::subspace::{SubspaceModel, SubspaceOptions};
 
 /// Default target false-match rate.

@@ -119,8 +119,8 @@ pub fn encode_templates(templates: &[StoredTemplate], dim: usize) -> Result<Vec<
     for t in templates {
         let id = t.staff_id.as_bytes();
         if id.is_empty() || id.len() > 255 || t.vector.len() != dim {
-            return Err(Error::Invalid(format!(
-                "internal: template {:?} has id length {} and dimension {}, expected 1..=255 and {dim}",
+            return Err(Error::Internal(format!(
+                "template {:?} has id length {} and dimension {}, expected 1..=255 and {dim}",
                 t.staff_id,
                 id.len(),
                 t.vector.len()

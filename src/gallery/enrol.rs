@@ -65,10 +65,10 @@ pub struct ProbeImage {
 pub fn read_image(path: &Path, limits: &Limits) -> Result<ProbeImage> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
-        return Err(Error::Invalid(format!(
-            "{}: is a directory, expected an image file",
-            path.display()
-        )));
+        return Err(Error::PathKind {
+            path: path.into(),
+            expected: "an image file, not a directory",
+        });
     }
     if meta.len() > limits.max_file_bytes {
         return Err(Error::TooLarge {
@@ -270,11 +270,11 @@ pub fn enrol(
     };
     let mut base = load_base(current.as_ref(), mode)?;
     if base.mode != mode {
-        return Err(Error::Invalid(format!(
-            "{}: the gallery is in {} mode, the images were prepared in {mode} mode",
-            root.display(),
-            base.mode
-        )));
+        return Err(Error::Mode {
+            path: root.to_path_buf(),
+            gallery: base.mode.to_string(),
+            images: mode.to_string(),
+        });
     }
     let mut owner_of: HashMap<String, String> = HashMap::new();
     for (id, (rec, _)) in &base.working {
@@ -368,10 +368,10 @@ pub fn remove(
 ) -> Result<ChangeReport> {
     change_existing(root, key, options, |working| {
         if working.remove(id.as_str()).is_none() {
-            return Err(Error::Invalid(format!(
-                "{}: staff id {id} is not enrolled",
-                root.display()
-            )));
+            return Err(Error::NotEnrolled {
+                path: root.to_path_buf(),
+                staff_id: id.to_string(),
+            });
         }
         Ok(Some(id.clone()))
     })
@@ -503,9 +503,11 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
         }
     }
     if samples.len() == 1 {
-        return Err(Error::Invalid(
-            "the model needs at least 2 enrolled images in the gallery; enrol more images".into(),
-        ));
+        return Err(Error::TooFew {
+            what: "enrolled images in the gallery (the model needs them)",
+            needed: 2,
+            got: samples.len(),
+        });
     }
     let mut files = BTreeMap::new();
     let (model_info, templates, dim, note, thresholds) = if samples.is_empty() {

@@ -12,7 +12,7 @@ use std::path::Path;
 use hmac::{Hmac, Mac};
 use sha2::{Digest, Sha256};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, KeyError, Result};
 
 type HmacSha256 = Hmac<Sha256>;
 
@@ -61,11 +61,11 @@ impl Key {
             }
         }
         Key::from_bytes(&bytes).map_err(|_| {
-            Error::Invalid(format!(
-                "{}: key file holds {} bytes, expected at least {MIN_KEY_BYTES}",
-                path.display(),
-                bytes.len()
-            ))
+            Error::Key(KeyError::Short {
+                from: format!("{}: key file", path.display()),
+                bytes: bytes.len(),
+                min: MIN_KEY_BYTES,
+            })
         })
     }
 
@@ -77,10 +77,11 @@ impl Key {
             Some(v) => {
                 let bytes = v.as_encoded_bytes();
                 Key::from_bytes(bytes).map(Some).map_err(|_| {
-                    Error::Invalid(format!(
-                        "{KEY_ENV} holds {} bytes, expected at least {MIN_KEY_BYTES}",
-                        bytes.len()
-                    ))
+                    Error::Key(KeyError::Short {
+                        from: KEY_ENV.to_string(),
+                        bytes: bytes.len(),
+                        min: MIN_KEY_BYTES,
+                    })
                 })
             }
         }
@@ -91,11 +92,7 @@ impl Key {
         if let Some(path) = key_file {
             return Key::from_file(path);
         }
-        Key::from_env()?.ok_or_else(|| {
-            Error::Invalid(format!(
-                "no gallery key: set {KEY_ENV} or pass --key-file FILE"
-            ))
-        })
+        Key::from_env()?.ok_or(Error::Key(KeyError::Missing { env: KEY_ENV }))
     }
 
     /// A public 16-hex-digit id of this key (HMAC of a fixed label), stored beside the tag.

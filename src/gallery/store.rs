@@ -114,10 +114,10 @@ impl Store {
                     return Ok(None);
                 }
                 if !self.root.is_dir() {
-                    return Err(Error::Invalid(format!(
-                        "{}: is not a directory, expected a gallery directory",
-                        self.root.display()
-                    )));
+                    return Err(Error::PathKind {
+                        path: self.root.clone(),
+                        expected: "a gallery directory, not a file",
+                    });
                 }
                 return Ok(None);
             }
@@ -147,10 +147,10 @@ impl Store {
                 Err(ReadError::Other(e)) => return Err(e),
             }
         }
-        Err(Error::Invalid(format!(
-            "{}: gallery kept changing while being read; try again",
-            self.root.display()
-        )))
+        Err(Error::Busy {
+            path: self.root.clone(),
+            reason: "gallery kept changing while being read",
+        })
     }
 
     /// Reads the live version and checks its tag under `key`; missing gallery and any
@@ -168,16 +168,13 @@ impl Store {
 
     /// The error for a directory that holds no gallery.
     pub fn not_a_gallery(&self) -> Error {
-        if self.root.exists() {
-            Error::Invalid(format!(
-                "{}: not a gallery (no {CURRENT_FILE} file); create one with `wavegate enroll`",
-                self.root.display()
-            ))
-        } else {
-            Error::Invalid(format!(
-                "{}: gallery directory does not exist",
-                self.root.display()
-            ))
+        Error::NotAGallery {
+            path: self.root.clone(),
+            reason: if self.root.exists() {
+                "not a gallery (no CURRENT file); enrol someone to create one"
+            } else {
+                "gallery directory does not exist"
+            },
         }
     }
 
@@ -268,10 +265,10 @@ impl Store {
                 });
             }
         } else if !self.root.is_dir() {
-            return Err(Error::Invalid(format!(
-                "{}: is not a directory, expected a gallery directory",
-                self.root.display()
-            )));
+            return Err(Error::PathKind {
+                path: self.root.clone(),
+                expected: "a gallery directory, not a file",
+            });
         }
         let path = self.root.join(LOCK_FILE);
         let file = OpenOptions::new()
@@ -336,8 +333,8 @@ impl WriteGuard<'_> {
     pub fn commit(&self, version: u64, files: &BTreeMap<String, Vec<u8>>, key: &Key) -> Result<()> {
         let expected = self.next_version()?;
         if version != expected {
-            return Err(Error::Invalid(format!(
-                "internal: commit of version {version}, expected {expected}"
+            return Err(Error::Internal(format!(
+                "commit of version {version}, expected {expected}"
             )));
         }
         for name in files.keys() {
@@ -364,7 +361,7 @@ impl WriteGuard<'_> {
         }
         let tag = integrity::sign(key, &integrity::digests(files));
         let tag_bytes = serde_json::to_vec_pretty(&tag)
-            .map_err(|e| Error::Invalid(format!("internal: cannot serialise tag: {e}")))?;
+            .map_err(|e| Error::Internal(format!("cannot serialise tag: {e}")))?;
         write_synced(&staging.join(TAG_FILE), &tag_bytes)?;
         for d in dirs.iter().rev() {
             sync_dir(d)?;
@@ -434,9 +431,7 @@ fn check_rel_path(name: &str) -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(Error::Invalid(format!(
-            "internal: bad stored file name {name:?}"
-        )))
+        Err(Error::Internal(format!("bad stored file name {name:?}")))
     }
 }
 

@@ -144,12 +144,16 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 fn normalised(v: &[f32], what: &str) -> Result<Vec<f32>> {
     let norm = dot(v, v).sqrt();
     if !norm.is_finite() {
-        return Err(Error::Invalid(format!("{what} has non-finite values")));
+        return Err(Error::Degenerate {
+            what: what.to_string(),
+            reason: "has non-finite values".into(),
+        });
     }
     if norm == 0.0 {
-        return Err(Error::Invalid(format!(
-            "{what} is all zeros (no direction)"
-        )));
+        return Err(Error::Degenerate {
+            what: what.to_string(),
+            reason: "is all zeros (no direction)".into(),
+        });
     }
     Ok(v.iter().map(|x| x / norm).collect())
 }
@@ -160,15 +164,18 @@ impl MatcherIndex {
     /// empty index (every identification is empty).
     pub fn build(templates: Vec<Template>) -> Result<Self> {
         if templates.len() >= u32::MAX as usize {
-            return Err(Error::Invalid(format!(
-                "too many templates: {} (at most {})",
-                templates.len(),
-                u32::MAX - 1
-            )));
+            return Err(Error::Parameter {
+                name: "template count",
+                value: templates.len().to_string(),
+                expected: "at most 4294967294 (u32::MAX - 1)",
+            });
         }
         let dim = templates.first().map_or(0, |t| t.vector.len());
         if !templates.is_empty() && dim == 0 {
-            return Err(Error::Invalid("templates are empty vectors".into()));
+            return Err(Error::Empty {
+                what: "template vectors",
+                expected: "at least one dimension",
+            });
         }
         let mut vectors = Vec::with_capacity(templates.len() * dim);
         let mut owner = Vec::with_capacity(templates.len());

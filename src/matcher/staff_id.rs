@@ -29,10 +29,11 @@ impl StaffId {
     pub fn new(s: impl Into<String>) -> Result<Self> {
         let s = s.into();
         let bad = |why: &str| {
-            Err(Error::Invalid(format!(
-                "invalid staff id {s:?}: {why} (expected 1 to {MAX_STAFF_ID_LEN} characters of \
-                 A-Z a-z 0-9 . _ -, not starting with '.', without '..')"
-            )))
+            Err(Error::StaffId {
+                value: s.clone(),
+                reason: why.to_string(),
+                max: MAX_STAFF_ID_LEN,
+            })
         };
         if s.is_empty() {
             return bad("it is empty");

@@ -142,9 +142,11 @@ impl SubspaceModel {
     pub fn fit(samples: &[Vec<f32>], labels: &[usize], options: &SubspaceOptions) -> Result<Self> {
         let n = samples.len();
         if n < 2 {
-            return Err(Error::Invalid(format!(
-                "subspace fit needs at least 2 samples, got {n}"
-            )));
+            return Err(Error::TooFew {
+                what: "subspace fit samples",
+                needed: 2,
+                got: n,
+            });
         }
         if labels.len() != n {
             return Err(Error::Shape {
@@ -155,7 +157,10 @@ impl SubspaceModel {
         }
         let d = samples[0].len();
         if d == 0 {
-            return Err(Error::Invalid("subspace fit: samples are empty".into()));
+            return Err(Error::Empty {
+                what: "subspace fit sample vector",
+                expected: "at least one feature",
+            });
         }
         for (i, s) in samples.iter().enumerate() {
             if s.len() != d {
@@ -166,9 +171,10 @@ impl SubspaceModel {
                 });
             }
             if let Some(j) = s.iter().position(|v| !v.is_finite()) {
-                return Err(Error::Invalid(format!(
-                    "subspace fit: sample {i} has a non-finite value at index {j}"
-                )));
+                return Err(Error::Degenerate {
+                    what: format!("subspace fit sample {i}"),
+                    reason: format!("non-finite value at index {j}"),
+                });
             }
         }
         if !(options.regularisation.is_finite() && options.regularisation >= 0.0) {
@@ -314,14 +320,16 @@ impl SubspaceModel {
         }
         let norm = out.iter().map(|v| v * v).sum::<f32>().sqrt();
         if !norm.is_finite() {
-            return Err(Error::Invalid(
-                "subspace projection input has non-finite values".into(),
-            ));
+            return Err(Error::Degenerate {
+                what: "subspace projection input".into(),
+                reason: "has non-finite values".into(),
+            });
         }
         if norm == 0.0 {
-            return Err(Error::Invalid(
-                "subspace projection is zero (input equals the model mean): no direction".into(),
-            ));
+            return Err(Error::Degenerate {
+                what: "subspace projection".into(),
+                reason: "is zero (input equals the model mean): no direction".into(),
+            });
         }
         for v in out.iter_mut() {
             *v /= norm;

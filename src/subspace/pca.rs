@@ -83,9 +83,10 @@ pub fn fit(centred: &Mat<f64>, max_components: usize, method: PcaMethod) -> Resu
     };
     let largest = sigma.first().copied().unwrap_or(0.0);
     if largest.is_nan() || largest <= 0.0 || !largest.is_finite() {
-        return Err(Error::Invalid(
-            "pca: all samples are identical (no variance to model)".into(),
-        ));
+        return Err(Error::Degenerate {
+            what: "pca samples".into(),
+            reason: "all samples are identical (no variance to model)".into(),
+        });
     }
     let tolerance = if use_gram {
         GRAM_RANK_TOLERANCE

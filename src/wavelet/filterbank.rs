@@ -298,9 +298,10 @@ fn synthesis_lanes(
 /// One level of the 1-D filter-bank DWT; PyWavelets' `pywt.dwt(x, w, mode)`.
 pub fn dwt(x: &[f32], wavelet: Wavelet, boundary: Boundary) -> Result<Level1d> {
     if x.is_empty() {
-        return Err(Error::Invalid(
-            "cannot transform an empty signal (expected at least one sample)".into(),
-        ));
+        return Err(Error::Empty {
+            what: "signal to transform",
+            expected: "at least one sample",
+        });
     }
     let n_out = coeff_len(x.len(), wavelet, boundary);
     let mut level = Level1d {

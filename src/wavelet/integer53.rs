@@ -187,9 +187,10 @@ fn inverse_lanes(
 /// One level of the reversible integer 5/3 transform of `x`.
 pub fn lwt53_int(x: &[i32], boundary: Boundary) -> Result<Level1d<i32>> {
     if x.is_empty() {
-        return Err(Error::Invalid(
-            "cannot transform an empty signal (expected at least one sample)".into(),
-        ));
+        return Err(Error::Empty {
+            what: "signal to transform",
+            expected: "at least one sample",
+        });
     }
     let n_out = coeff_len(x.len(), Wavelet::Cdf53, boundary);
     let mut level = Level1d {

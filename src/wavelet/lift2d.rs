@@ -97,9 +97,11 @@ pub(crate) struct Scratch<T> {
 
 pub(crate) fn check_nonempty(what: &'static str, w: usize, h: usize) -> Result<()> {
     if w == 0 || h == 0 {
-        return Err(Error::Invalid(format!(
-            "{what}: plane is {w}x{h} (expected at least 1x1)"
-        )));
+        return Err(Error::Shape {
+            what,
+            expected: "at least 1x1".into(),
+            got: format!("{w}x{h}"),
+        });
     }
     Ok(())
 }

@@ -292,9 +292,10 @@ pub(crate) fn inverse_lanes(
 /// ```
 pub fn lwt(x: &[f32], wavelet: Wavelet, boundary: Boundary) -> Result<Level1d> {
     if x.is_empty() {
-        return Err(Error::Invalid(
-            "cannot transform an empty signal (expected at least one sample)".into(),
-        ));
+        return Err(Error::Empty {
+            what: "signal to transform",
+            expected: "at least one sample",
+        });
     }
     let n_out = coeff_len(x.len(), wavelet, boundary);
     let mut level = Level1d {
@@ -326,9 +327,10 @@ pub(crate) fn check_level(
     boundary: Boundary,
 ) -> Result<()> {
     if len == 0 {
-        return Err(Error::Invalid(format!(
-            "{what}: signal length is 0 (expected at least 1)"
-        )));
+        return Err(Error::Empty {
+            what,
+            expected: "a signal of at least one sample",
+        });
     }
     let n_out = coeff_len(len, wavelet, boundary);
     if approx != n_out || detail != n_out {

@@ -228,10 +228,10 @@ pub fn scan(dir: &Path, layout: Layout) -> Result<Vec<FaceImage>> {
         }
     }
     if images.is_empty() {
-        return Err(Error::Invalid(format!(
-            "{}: no images found for the {layout:?} layout",
-            dir.display()
-        )));
+        return Err(Error::Dataset {
+            path: dir.to_path_buf(),
+            reason: format!("no images found for the {layout:?} layout"),
+        });
     }
     Ok(images)
 }
@@ -447,9 +447,11 @@ fn splits(
     let att_number = |i: usize| numbered(&images[i].subject, "s");
     let need_att = |what: &str| -> Result<()> {
         if images.iter().any(|im| numbered(&im.subject, "s").is_none()) {
-            return Err(Error::Invalid(format!(
-                "protocol {what} needs the att layout (subjects s1..s40, images 1..10)"
-            )));
+            return Err(Error::Parameter {
+                name: "protocol",
+                value: what.to_string(),
+                expected: "a dataset in the att layout (subjects s1..s40, images 1..10)",
+            });
         }
         Ok(())
     };

@@ -81,10 +81,10 @@ pub fn list_split(root: &Path, split: Split) -> Result<Vec<DatasetItem>> {
             maps.push(p);
         }
         if maps.is_empty() {
-            return Err(Error::Invalid(format!(
-                "{}: no boundary maps for image {id} (expected {id}_bnd1.png, ...)",
-                truth.display()
-            )));
+            return Err(Error::Dataset {
+                path: truth.to_path_buf(),
+                reason: format!("no boundary maps for image {id} (expected {id}_bnd1.png, ...)"),
+            });
         }
         items.push(DatasetItem {
             id: id.to_string(),
@@ -93,11 +93,10 @@ pub fn list_split(root: &Path, split: Split) -> Result<Vec<DatasetItem>> {
         });
     }
     if items.is_empty() {
-        return Err(Error::Invalid(format!(
-            "{}: no .jpg images in the {} split",
-            images.display(),
-            split.name()
-        )));
+        return Err(Error::Dataset {
+            path: images.to_path_buf(),
+            reason: format!("no .jpg images in the {} split", split.name()),
+        });
     }
     items.sort_by(|a, b| a.id.cmp(&b.id));
     Ok(items)
@@ -274,7 +273,10 @@ pub fn average_precision(recall: &[f64], precision: &[f64]) -> f64 {
 /// different thresholds or there are none.
 pub fn collect(ids: &[String], counts: &[ImageCounts]) -> Result<BenchmarkReport> {
     let Some(first) = counts.first() else {
-        return Err(Error::Invalid("no images to summarise".into()));
+        return Err(Error::Empty {
+            what: "benchmark results",
+            expected: "at least one image to summarise",
+        });
     };
     let thresholds = &first.thresholds;
     let n = thresholds.len();
@@ -401,7 +403,10 @@ where
             let mut counts = ImageCounts::default();
             evaluator
                 .evaluate_into(&soft, &truth, options, &mut counts)
-                .map_err(|e| Error::Invalid(format!("image {}: {e}", item.id)))?;
+                .map_err(|e| Error::Item {
+                    item: format!("image {}", item.id),
+                    inner: Box::new(e),
+                })?;
             progress(&item.id);
             Ok(counts)
         })

@@ -184,9 +184,10 @@ impl ImageEvaluator {
     ) -> Result<()> {
         opts.validate()?;
         let Some(dims) = truth.dims() else {
-            return Err(Error::Invalid(
-                "ground truth has no annotators: expected at least one boundary map".into(),
-            ));
+            return Err(Error::Empty {
+                what: "ground truth",
+                expected: "at least one annotator's boundary map",
+            });
         };
         if dims != soft.dims() {
             return Err(Error::Shape {
