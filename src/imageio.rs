@@ -46,6 +46,14 @@ impl Default for Limits {
 /// ```
 pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
     let path = path.as_ref();
+    let bytes = read_bytes(path, limits)?;
+    decode_grey(&bytes, path, limits)
+}
+
+/// Reads an image file's bytes after the checks that need no decoding: a file, not empty,
+/// at most `limits.max_file_bytes` (for callers that also hash the bytes).
+pub fn read_bytes(path: impl AsRef<Path>, limits: &Limits) -> Result<Vec<u8>> {
+    let path = path.as_ref();
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
         return Err(Error::PathKind {
@@ -71,8 +79,7 @@ pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
             ),
         });
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    decode_grey(&bytes, path, limits)
+    std::fs::read(path).map_err(|e| Error::io(path, e))
 }
 
 /// Decodes image bytes to an 8-bit grey plane; `path` is only used in messages.

@@ -3,7 +3,21 @@
 //! The data flow (see `DESIGN.md`): [`imageio`] decodes with limits into a [`Plane`];
 //! [`wavelet`] transforms it; [`edges`] turns the detail coefficients into grey-level edge
 //! strength; [`face`] detects, aligns and describes faces; [`subspace`] projects them;
-//! [`matcher`] compares templates; [`gallery`] stores enrolled staff; [`eval`] measures it all.
+//! [`matcher`] compares templates; [`gallery`] stores enrolled staff and its [`Checkpoint`]
+//! decides and audits; [`metrics`] holds the numbers that decide; [`eval`] measures it all.
+//!
+//! The entry points are re-exported here; the modules stay reachable for the rest.
+//!
+//! ```no_run
+//! # fn main() -> wavegate::Result<()> {
+//! use wavegate::{Checkpoint, CheckpointOptions, Gallery, Key, Probe, StaffId};
+//! let gallery = Gallery::open("gallery", &Key::resolve(None)?)?;
+//! let mut checkpoint = Checkpoint::new(gallery, CheckpointOptions::default())?;
+//! let frame = wavegate::imageio::read_grey("frame.png", &Default::default())?;
+//! let outcome = checkpoint.verify(&Probe::frame(&frame, "camera 0"), &StaffId::new("s1")?)?;
+//! println!("{:?} (score {:?})", outcome.decision, outcome.score);
+//! # Ok(()) }
+//! ```
 
 #![deny(missing_docs)]
 
@@ -20,5 +34,20 @@ pub mod predict;
 pub mod subspace;
 pub mod wavelet;
 
-pub use error::{Error, Result};
+pub use edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges, wavelet_edges_into};
+pub use edges::{EdgeMap, Method};
+pub use error::{Error, KeyError, Result};
+pub use face::{FaceBox, FacePipeline, PipelineOptions};
+pub use gallery::{
+    AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery, IdentifyOutcome, Key, Probe,
+    VerifyOutcome,
+};
+pub use matcher::StaffId;
+pub use subspace::SubspaceModel;
+pub use wavelet::{Boundary, Wavelet, ilwt2, lwt2, wavedec2, waverec2};
+
+/// The version of every JSON output's schema (the `schema_version` field of
+/// [`gallery::VerifyOutcome`], [`gallery::IdentifyOutcome`] and the other `Serialize`
+/// results the command line prints). Raised when a field is renamed or removed.
+pub const SCHEMA_VERSION: u32 = 1;
 pub use plane::Plane;

@@ -8,7 +8,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use wavegate::face::{FacePipeline, PipelineOptions};
-use wavegate::gallery::enrol::{self, ChangeReport, PersonEnrolment, Prepared, SkippedImage};
+use wavegate::gallery::{self as gallery, ChangeReport, PersonEnrolment, Prepared, SkippedImage};
 use wavegate::gallery::{AcquisitionMode, EnrolOptions, ThresholdSource, Thresholds};
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
@@ -219,7 +219,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         bar.set_message(id.to_string());
         let mut accepted = Vec::new();
         for path in images {
-            match enrol::prepare_image(&mut pipeline, &path, mode, &limits)? {
+            match gallery::prepare_image(&mut pipeline, &path, mode, &limits)? {
                 Prepared::Accepted(a) => accepted.push(a),
                 Prepared::Skipped(s) => {
                     if !json {
@@ -243,7 +243,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         key_hint: args.key_hint.clone(),
         ..EnrolOptions::default()
     };
-    let mut report = enrol::enrol(&args.gallery, &key, mode, enrolments, &options)?;
+    let mut report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
     let failures = skipped.iter().filter(|s| s.failure_to_enrol).count();
     if !json {
         for s in &report.skipped {

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::Subcommand;
 use serde_json::json;
-use wavegate::gallery::enrol;
+use wavegate::gallery as enrol;
 use wavegate::gallery::{EnrolOptions, Gallery};
 use wavegate::matcher::StaffId;
 

@@ -1,18 +1,16 @@
 //! `wavegate verify`: checks a claimed identity against the gallery (exit 0 accepted, 1 rejected, 2 error).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::Context;
-use serde_json::json;
-use wavegate::face::{FaceBox, PipelineOptions};
-use wavegate::gallery::audit::{self, AUDIT_FILE, AuditRecord};
-use wavegate::gallery::clock::now_rfc3339;
-use wavegate::gallery::enrol::read_image;
-use wavegate::gallery::integrity::Key;
-use wavegate::gallery::{Checkpoint, Gallery, VerifyDecision};
+use wavegate::face::FaceBox;
+use wavegate::gallery::{
+    AuditLog, Checkpoint, CheckpointOptions, Gallery, Key, VerifyDecision, read_image,
+};
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
+use wavegate::{Error, KeyError};
 
 /// Arguments of `wavegate verify`.
 #[derive(Debug, clap::Args)]
@@ -34,20 +32,36 @@ pub struct Args {
     pub audit: Option<PathBuf>,
 }
 
-/// Resolves the gallery key, adding the gallery's key hint to the error when there is none.
+/// Resolves the gallery key, adding the command-line hint and the gallery's key hint to the
+/// error when there is none.
 pub(super) fn resolve_key(key_file: Option<&Path>, gallery: &Path) -> anyhow::Result<Key> {
-    Key::resolve(key_file).map_err(|e| match wavegate::gallery::peek_key_hint(gallery) {
-        Some(hint) => anyhow::anyhow!("{e} ({hint})"),
-        None => anyhow::Error::new(e),
+    Key::resolve(key_file).map_err(|e| {
+        let flag = match &e {
+            Error::Key(KeyError::Missing { .. }) => " (or pass --key-file FILE)",
+            _ => "",
+        };
+        match wavegate::gallery::peek_key_hint(gallery) {
+            Some(hint) => anyhow::anyhow!("{e}{flag} ({hint})"),
+            None if flag.is_empty() => anyhow::Error::new(e),
+            None => anyhow::anyhow!("{e}{flag}"),
+        }
     })
 }
 
-/// The face box as the JSON objects show it.
-pub(super) fn face_json(face: Option<&FaceBox>) -> serde_json::Value {
-    match face {
-        Some(f) => json!({"x": f.x, "y": f.y, "width": f.width, "height": f.height}),
-        None => serde_json::Value::Null,
+/// The checkpoint options for the audit log flag.
+pub(super) fn checkpoint_options(audit: Option<&Path>) -> CheckpointOptions {
+    CheckpointOptions {
+        audit_log: audit.map_or(AuditLog::InGallery, |p| AuditLog::File(p.to_path_buf())),
+        ..CheckpointOptions::default()
     }
+}
+
+/// Prints one JSON document on stdout; a closed pipe is not a panic.
+pub(super) fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer(&mut out, value)?;
+    writeln!(out)?;
+    Ok(())
 }
 
 /// Human text for the face used.
@@ -69,82 +83,39 @@ pub(super) fn face_text(face: Option<&FaceBox>, faces_found: usize) -> String {
     }
 }
 
-/// Appends the audit record, to `audit` or DIR/audit.log.
-pub(super) fn write_audit(
-    audit: Option<&Path>,
-    gallery: &Path,
-    record: &AuditRecord,
-) -> anyhow::Result<()> {
-    let path = audit.map_or_else(|| gallery.join(AUDIT_FILE), Path::to_path_buf);
-    audit::append(&path, record).context("cannot write the audit log")
-}
-
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let claim = StaffId::new(args.claim.as_str())?;
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
     let gallery = Gallery::open(&args.gallery, &key)?;
     let image = read_image(&args.image, &Limits::default())?;
-    let version = gallery.version();
-    let mut checkpoint = Checkpoint::new(gallery, PipelineOptions::default())?;
-    let out = checkpoint.verify(&image.grey, &claim)?;
-    let name = checkpoint.gallery().staff(&claim).map(|s| s.name.clone());
-    let decision = match out.decision {
-        VerifyDecision::Accepted => "accepted",
-        VerifyDecision::Rejected => "rejected",
-    };
-    let reason = out.reason.map(|r| r.to_string());
-    write_audit(
-        args.audit.as_deref(),
-        &args.gallery,
-        &AuditRecord {
-            time: now_rfc3339(),
-            command: "verify".into(),
-            claim: Some(claim.to_string()),
-            decision: decision.into(),
-            score: out.score,
-            threshold: out.threshold,
-            identified: None,
-            reason: reason.clone(),
-            image_sha256: image.sha256.clone(),
-            image: args.image.display().to_string(),
-            gallery_version: version,
-        },
-    )?;
+    let mut checkpoint = Checkpoint::new(gallery, checkpoint_options(args.audit.as_deref()))?;
+    let out = checkpoint.verify(&image.probe(), &claim)?;
     if json {
-        println!(
-            "{}",
-            json!({
-                "decision": decision,
-                "claim": claim,
-                "name": name,
-                "score": out.score,
-                "threshold": out.threshold,
-                "reason": reason,
-                "face": face_json(out.face.as_ref()),
-                "faces_found": out.faces_found,
-                "gallery_version": version,
-                "image_sha256": image.sha256,
-            })
-        );
+        print_json(&out)?;
     } else {
-        let who = match &name {
+        let who = match &out.name {
             Some(n) if n != claim.as_str() => format!("{claim} ({n})"),
             _ => claim.to_string(),
         };
         let face = face_text(out.face.as_ref(), out.faces_found);
+        let reason = out.reason.map(|r| r.to_string());
+        let mut stdout = std::io::stdout().lock();
         match (out.decision, out.score) {
-            (VerifyDecision::Accepted, Some(s)) => println!(
+            (VerifyDecision::Accepted, Some(s)) => writeln!(
+                stdout,
                 "accepted: {who}: score {s:.4} >= threshold {:.4}; {face}",
                 out.threshold
-            ),
-            (_, Some(s)) => println!(
+            )?,
+            (_, Some(s)) => writeln!(
+                stdout,
                 "rejected: claim {who}: score {s:.4} < threshold {:.4}; {face}",
                 out.threshold
-            ),
-            (_, None) => println!(
+            )?,
+            (_, None) => writeln!(
+                stdout,
                 "rejected: claim {who}: {}; {face}",
                 reason.as_deref().unwrap_or("rejected")
-            ),
+            )?,
         }
     }
     Ok(match out.decision {

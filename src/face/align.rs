@@ -87,7 +87,7 @@ impl CropGeometry {
 
 /// The similarity transform (rotation, uniform scale, translation) taking `from` eyes to
 /// `to` eyes exactly.
-pub fn eye_similarity(from: &EyePair, to: &EyePair) -> Result<Similarity2<f64>> {
+pub(crate) fn eye_similarity(from: &EyePair, to: &EyePair) -> Result<Similarity2<f64>> {
     let f = Vector2::new(
         f64::from(from.right.x - from.left.x),
         f64::from(from.right.y - from.left.y),

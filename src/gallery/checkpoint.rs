@@ -4,16 +4,105 @@
 //! A rejection is a result, not an error: no face in the image, a claim for somebody who
 //! is not enrolled and a score under the threshold are all [`VerifyDecision::Rejected`]
 //! with a [`RejectReason`].
+//!
+//! The checkpoint owns the whole decision: detect → normalise → project → score →
+//! threshold → outcome → audit line appended and fsynced (see [`AuditPolicy`] for a loop
+//! that decides 30 times a second). The outcomes serialise to the JSON the `verify` and
+//! `identify` commands print (field names pinned by a test against the README).
+//!
+//! ```no_run
+//! # fn main() -> wavegate::Result<()> {
+//! use wavegate::{Checkpoint, CheckpointOptions, Gallery, Key, StaffId};
+//! use wavegate::gallery::read_image;
+//! let gallery = Gallery::open("gallery", &Key::resolve(None)?)?;
+//! let mut checkpoint = Checkpoint::new(gallery, CheckpointOptions::default())?;
+//! let probe = read_image("probe.pgm".as_ref(), &Default::default())?;
+//! let outcome = checkpoint.verify(&probe.probe(), &StaffId::new("s1")?)?;
+//! println!("{}", serde_json::to_string(&outcome).unwrap_or_default());
+//! # Ok(()) }
+//! ```
 
 use std::num::NonZeroUsize;
+use std::path::PathBuf;
 
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 
+use crate::SCHEMA_VERSION;
 use crate::error::{Error, Result};
 use crate::face::{FaceBox, FacePipeline, PipelineOptions, features};
 use crate::gallery::Gallery;
+use crate::gallery::audit::{self, AUDIT_FILE, AuditRecord};
+use crate::gallery::clock::now_rfc3339;
+use crate::gallery::integrity::sha256_hex;
 use crate::matcher::StaffId;
 use crate::plane::Plane;
+
+/// What a decision is made on: the grey image, and what the audit line says about it.
+#[derive(Clone, Copy, Debug)]
+pub struct Probe<'a> {
+    /// The grey image (a camera frame, or a face crop for a cropped-mode gallery).
+    pub image: &'a Plane<u8>,
+    /// Where it came from, as the audit log should name it (a path, "camera 0 frame 17").
+    pub source: &'a str,
+    /// SHA-256 of the file's bytes, lower-case hex; `None` for a frame that never was a
+    /// file, in which case the checkpoint hashes the pixels (see [`pixel_sha256`]).
+    pub sha256: Option<&'a str>,
+}
+
+impl<'a> Probe<'a> {
+    /// A frame that is not a file (from a camera or a video link).
+    pub fn frame(image: &'a Plane<u8>, source: &'a str) -> Self {
+        Probe {
+            image,
+            source,
+            sha256: None,
+        }
+    }
+}
+
+/// SHA-256 (lower-case hex) of a frame: its width and height as little-endian `u32`, then
+/// its pixels row by row. Recorded for probes that were never a file.
+pub fn pixel_sha256(image: &Plane<u8>) -> String {
+    let mut bytes = Vec::with_capacity(8 + image.data().len());
+    bytes.extend_from_slice(&(image.width() as u32).to_le_bytes());
+    bytes.extend_from_slice(&(image.height() as u32).to_le_bytes());
+    bytes.extend_from_slice(image.data());
+    sha256_hex(&bytes)
+}
+
+/// Which decisions are written to the audit log.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AuditPolicy {
+    /// One line per decision (the command line's choice: one decision per run).
+    #[default]
+    EveryDecision,
+    /// One line when the decision differs from the last one written by this checkpoint
+    /// (another command, claim, decision or identified person); repeats are not written.
+    /// For a loop deciding on every camera frame: the log then records each change of who
+    /// stands in front and whether they were accepted, not 30 identical lines a second.
+    ChangesOnly,
+}
+
+/// Where the audit log is.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum AuditLog {
+    /// `audit.log` in the gallery directory.
+    #[default]
+    InGallery,
+    /// This file (created when needed).
+    File(PathBuf),
+}
+
+/// How a [`Checkpoint`] works: the face pipeline and the audit log.
+#[derive(Clone, Debug, Default)]
+pub struct CheckpointOptions {
+    /// Detection, alignment and normalisation.
+    pub pipeline: PipelineOptions,
+    /// Where decisions are recorded.
+    pub audit_log: AuditLog,
+    /// Which decisions are recorded.
+    pub audit_policy: AuditPolicy,
+}
 
 /// Accepted or rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -50,24 +139,35 @@ impl std::fmt::Display for RejectReason {
     }
 }
 
-/// The outcome of [`Checkpoint::verify`].
-#[derive(Clone, Debug, PartialEq)]
+/// The outcome of [`Checkpoint::verify`]; its JSON is what `wavegate verify --json` prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct VerifyOutcome {
-    /// The claimed id.
-    pub claim: StaffId,
+    /// The JSON schema version ([`SCHEMA_VERSION`]).
+    pub schema_version: u32,
     /// Accepted or rejected.
     pub decision: VerifyDecision,
+    /// The claimed id.
+    pub claim: StaffId,
+    /// The claimed person's display name (`None` when not enrolled).
+    pub name: Option<String>,
     /// Best cosine similarity to the claimed person's templates (`None` without a face or
     /// without such a person).
     pub score: Option<f32>,
     /// The gallery's threshold (accept when score >= threshold).
     pub threshold: f32,
-    /// Why it was rejected (`None` when accepted).
+    /// Why it was rejected (`None` when accepted); the JSON holds its text.
+    #[serde(serialize_with = "reason_text")]
     pub reason: Option<RejectReason>,
-    /// The face used, in image pixels (`None` when none was found).
+    /// The face used, in image pixels (`None` when none was found); the JSON holds
+    /// `{"x", "y", "width", "height"}`.
+    #[serde(serialize_with = "face_rect")]
     pub face: Option<FaceBox>,
     /// How many faces the image held (the largest is used).
     pub faces_found: usize,
+    /// The gallery version decided against.
+    pub gallery_version: u64,
+    /// SHA-256 of the probe (file bytes, or [`pixel_sha256`] for a frame).
+    pub image_sha256: String,
 }
 
 /// Identified or unknown.
@@ -91,9 +191,12 @@ pub struct Candidate {
     pub score: f32,
 }
 
-/// The outcome of [`Checkpoint::identify`].
-#[derive(Clone, Debug, PartialEq)]
+/// The outcome of [`Checkpoint::identify`]; its JSON is what `wavegate identify --json`
+/// prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct IdentifyOutcome {
+    /// The JSON schema version ([`SCHEMA_VERSION`]).
+    pub schema_version: u32,
     /// Identified or unknown.
     pub decision: IdentifyDecision,
     /// Candidates at or above the threshold, best first, at most `top`.
@@ -103,12 +206,54 @@ pub struct IdentifyOutcome {
     pub best: Option<Candidate>,
     /// The gallery's threshold.
     pub threshold: f32,
-    /// Why nobody was identified (`None` when identified).
+    /// Why nobody was identified (`None` when identified); the JSON holds its text.
+    #[serde(serialize_with = "reason_text")]
     pub reason: Option<RejectReason>,
-    /// The face used.
+    /// The face used; the JSON holds `{"x", "y", "width", "height"}`.
+    #[serde(serialize_with = "face_rect")]
     pub face: Option<FaceBox>,
     /// How many faces the image held.
     pub faces_found: usize,
+    /// The gallery version decided against.
+    pub gallery_version: u64,
+    /// SHA-256 of the probe (file bytes, or [`pixel_sha256`] for a frame).
+    pub image_sha256: String,
+}
+
+fn reason_text<S: Serializer>(
+    r: &Option<RejectReason>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    match r {
+        Some(r) => s.collect_str(r),
+        None => s.serialize_none(),
+    }
+}
+
+fn face_rect<S: Serializer>(f: &Option<FaceBox>, s: S) -> std::result::Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Rect {
+        x: u32,
+        y: u32,
+        width: u32,
+        height: u32,
+    }
+    f.map(|f| Rect {
+        x: f.x,
+        y: f.y,
+        width: f.width,
+        height: f.height,
+    })
+    .serialize(s)
+}
+
+/// What [`AuditPolicy::ChangesOnly`] compares: the decision without its score.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct DecisionKey {
+    command: &'static str,
+    claim: Option<String>,
+    decision: &'static str,
+    identified: Option<String>,
 }
 
 /// A gallery and a face pipeline, set up once, deciding on probe images.
@@ -117,16 +262,46 @@ pub struct Checkpoint {
     gallery: Gallery,
     pipeline: FacePipeline,
     template: Vec<f32>,
+    audit_path: PathBuf,
+    audit_policy: AuditPolicy,
+    last_audited: Option<DecisionKey>,
 }
 
 impl Checkpoint {
-    /// Sets up the face pipeline for `gallery`.
-    pub fn new(gallery: Gallery, options: PipelineOptions) -> Result<Self> {
+    /// Sets up the face pipeline and the audit log for `gallery`.
+    pub fn new(gallery: Gallery, options: CheckpointOptions) -> Result<Self> {
+        let audit_path = match options.audit_log {
+            AuditLog::InGallery => gallery.root().join(AUDIT_FILE),
+            AuditLog::File(p) => p,
+        };
         Ok(Checkpoint {
             gallery,
-            pipeline: FacePipeline::new(options)?,
+            pipeline: FacePipeline::new(options.pipeline)?,
             template: Vec::new(),
+            audit_path,
+            audit_policy: options.audit_policy,
+            last_audited: None,
         })
+    }
+
+    /// The audit log decisions are appended to.
+    pub fn audit_path(&self) -> &std::path::Path {
+        &self.audit_path
+    }
+
+    /// Appends the audit line for a decision (subject to the policy), fsynced.
+    fn audit(
+        &mut self,
+        key: DecisionKey,
+        record: impl FnOnce(DecisionKey) -> AuditRecord,
+    ) -> Result<()> {
+        if self.audit_policy == AuditPolicy::ChangesOnly && self.last_audited.as_ref() == Some(&key)
+        {
+            return Ok(());
+        }
+        audit::append(&self.audit_path, &record(key.clone()))?;
+        self.last_audited = Some(key);
+        Ok(())
     }
 
     /// The gallery decisions are made against.
@@ -161,19 +336,51 @@ impl Checkpoint {
         Ok(Some((face.face, face.faces_found)))
     }
 
-    /// Checks `claim` against the face in `image`.
-    pub fn verify(&mut self, image: &Plane<u8>, claim: &StaffId) -> Result<VerifyOutcome> {
+    /// Checks `claim` against the face in the probe and records the decision in the audit
+    /// log (per the [`AuditPolicy`]) before returning it.
+    pub fn verify(&mut self, probe: &Probe<'_>, claim: &StaffId) -> Result<VerifyOutcome> {
+        let out = self.decide_verify(probe, claim)?;
+        let key = DecisionKey {
+            command: "verify",
+            claim: Some(claim.to_string()),
+            decision: match out.decision {
+                VerifyDecision::Accepted => "accepted",
+                VerifyDecision::Rejected => "rejected",
+            },
+            identified: None,
+        };
+        self.audit(key, |k| AuditRecord {
+            time: now_rfc3339(),
+            command: k.command.into(),
+            claim: k.claim,
+            decision: k.decision.into(),
+            score: out.score,
+            threshold: out.threshold,
+            identified: None,
+            reason: out.reason.map(|r| r.to_string()),
+            image_sha256: out.image_sha256.clone(),
+            image: probe.source.to_string(),
+            gallery_version: out.gallery_version,
+        })?;
+        Ok(out)
+    }
+
+    fn decide_verify(&mut self, probe: &Probe<'_>, claim: &StaffId) -> Result<VerifyOutcome> {
         let threshold = self.gallery.threshold();
         let mut out = VerifyOutcome {
-            claim: claim.clone(),
+            schema_version: SCHEMA_VERSION,
             decision: VerifyDecision::Rejected,
+            claim: claim.clone(),
+            name: self.gallery.staff(claim).map(|s| s.name.clone()),
             score: None,
             threshold,
             reason: None,
             face: None,
             faces_found: 0,
+            gallery_version: self.gallery.version(),
+            image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(image)? else {
+        let Some((face, faces_found)) = self.probe(probe.image)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };
@@ -198,10 +405,40 @@ impl Checkpoint {
         Ok(out)
     }
 
-    /// Finds who is in `image`: the enrolled people at or above the threshold, best first.
-    pub fn identify(&mut self, image: &Plane<u8>, top: NonZeroUsize) -> Result<IdentifyOutcome> {
+    /// Finds who is in the probe: the enrolled people at or above the threshold, best
+    /// first, at most `top`; records the decision in the audit log (per the
+    /// [`AuditPolicy`]) before returning it.
+    pub fn identify(&mut self, probe: &Probe<'_>, top: NonZeroUsize) -> Result<IdentifyOutcome> {
+        let out = self.decide_identify(probe, top)?;
+        let key = DecisionKey {
+            command: "identify",
+            claim: None,
+            decision: match out.decision {
+                IdentifyDecision::Identified => "identified",
+                IdentifyDecision::Unknown => "unknown",
+            },
+            identified: out.candidates.first().map(|c| c.staff_id.to_string()),
+        };
+        self.audit(key, |k| AuditRecord {
+            time: now_rfc3339(),
+            command: k.command.into(),
+            claim: None,
+            decision: k.decision.into(),
+            score: out.best.as_ref().map(|b| b.score),
+            threshold: out.threshold,
+            identified: k.identified,
+            reason: out.reason.map(|r| r.to_string()),
+            image_sha256: out.image_sha256.clone(),
+            image: probe.source.to_string(),
+            gallery_version: out.gallery_version,
+        })?;
+        Ok(out)
+    }
+
+    fn decide_identify(&mut self, probe: &Probe<'_>, top: NonZeroUsize) -> Result<IdentifyOutcome> {
         let threshold = self.gallery.threshold();
         let mut out = IdentifyOutcome {
+            schema_version: SCHEMA_VERSION,
             decision: IdentifyDecision::Unknown,
             candidates: Vec::new(),
             best: None,
@@ -209,8 +446,10 @@ impl Checkpoint {
             reason: None,
             face: None,
             faces_found: 0,
+            gallery_version: self.gallery.version(),
+            image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(image)? else {
+        let Some((face, faces_found)) = self.probe(probe.image)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };
@@ -250,4 +489,10 @@ impl Checkpoint {
         }
         Ok(out)
     }
+}
+
+fn probe_sha256(probe: &Probe<'_>) -> String {
+    probe
+        .sha256
+        .map_or_else(|| pixel_sha256(probe.image), str::to_string)
 }

@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::face::{FacePipeline, NormalisedFace, features};
 use crate::gallery::Gallery;
 use crate::gallery::calibrate::{self, DEFAULT_TARGET_FMR};
+use crate::gallery::checkpoint::Probe;
 use crate::gallery::clock::now_rfc3339;
 use crate::gallery::codec::{self, StoredCrop, StoredTemplate};
 use crate::gallery::integrity::{Key, sha256_hex};
@@ -59,40 +60,30 @@ pub struct ProbeImage {
     pub grey: Plane<u8>,
     /// SHA-256 of the file's bytes, lower-case hex.
     pub sha256: String,
+    /// The file's path as given (recorded in the audit log).
+    pub source: String,
 }
 
-/// Reads an image file within `limits`, keeping the SHA-256 of its bytes.
+impl ProbeImage {
+    /// The probe a [`Checkpoint`](crate::gallery::Checkpoint) decides on.
+    pub fn probe(&self) -> Probe<'_> {
+        Probe {
+            image: &self.grey,
+            source: &self.source,
+            sha256: Some(&self.sha256),
+        }
+    }
+}
+
+/// Reads an image file within `limits` (see [`crate::imageio::read_grey`]), keeping the
+/// SHA-256 of its bytes.
 pub fn read_image(path: &Path, limits: &Limits) -> Result<ProbeImage> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.is_dir() {
-        return Err(Error::PathKind {
-            path: path.into(),
-            expected: "an image file, not a directory",
-        });
-    }
-    if meta.len() > limits.max_file_bytes {
-        return Err(Error::TooLarge {
-            path: path.into(),
-            width: 0,
-            height: 0,
-            limit: format!(
-                "{} bytes on disk (file has {})",
-                limits.max_file_bytes,
-                meta.len()
-            ),
-        });
-    }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    if bytes.is_empty() {
-        return Err(Error::Decode {
-            path: path.into(),
-            reason: "file is empty".into(),
-        });
-    }
+    let bytes = crate::imageio::read_bytes(path, limits)?;
     let grey = decode_grey(&bytes, path, limits)?;
     Ok(ProbeImage {
         grey,
         sha256: sha256_hex(&bytes),
+        source: path.display().to_string(),
     })
 }
 
@@ -504,7 +495,7 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
     }
     if samples.len() == 1 {
         return Err(Error::TooFew {
-            what: "enrolled images in the gallery (the model needs them)",
+            what: "enrolled images in the gallery (for the model)",
             needed: 2,
             got: samples.len(),
         });

@@ -1,7 +1,8 @@
 //! The gallery: enrolled staff on disk, with crash-safe versioned storage, a keyed integrity
 //! tag, calibrated thresholds and an append-only audit log of checkpoint decisions.
 //!
-//! On disk (see [`store`] for the crash-safety protocol):
+//! On disk (the storage modules are private; every change takes the lock, writes the new
+//! version beside the old, fsyncs and renames):
 //! ```text
 //! DIR/CURRENT                      "v<n>\n", the live version
 //! DIR/LOCK                         writers' exclusive lock
@@ -10,48 +11,54 @@
 //!                                  acquisition mode, model summary, SHA-256 of every file
 //! DIR/versions/v<n>/thresholds.json  calibrated threshold and how it was obtained
 //! DIR/versions/v<n>/model.bin      SubspaceModel::to_bytes (absent when nobody is enrolled)
-//! DIR/versions/v<n>/templates.bin  one template per enrolled image (see [`codec`])
+//! DIR/versions/v<n>/templates.bin  one template per enrolled image
 //! DIR/versions/v<n>/crops/<id>.crops  the normalised face crops, for refitting
-//! DIR/versions/v<n>/TAG            HMAC-SHA256 over all the files above (see [`integrity`])
+//! DIR/versions/v<n>/TAG            HMAC-SHA256 over all the files above, keyed by [`Key`]
 //! ```
 //!
 //! ```no_run
 //! # fn main() -> wavegate::Result<()> {
-//! use wavegate::gallery::{Gallery, integrity::Key};
+//! use wavegate::gallery::{Gallery, Key};
 //! let key = Key::resolve(None)?; // WAVEGATE_KEY
 //! let gallery = Gallery::open("gallery", &key)?;
 //! println!("version {}, {} staff", gallery.version(), gallery.manifest().staff.len());
 //! # Ok(()) }
 //! ```
 
-pub mod audit;
-pub mod calibrate;
-pub mod checkpoint;
-pub mod clock;
-pub mod codec;
-pub mod enrol;
-pub mod integrity;
-pub mod manifest;
-pub mod store;
+mod audit;
+mod calibrate;
+mod checkpoint;
+mod clock;
+mod codec;
+mod enrol;
+mod integrity;
+mod manifest;
+mod store;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+pub use audit::{AUDIT_FILE, AuditRecord};
+pub use calibrate::DEFAULT_TARGET_FMR;
 pub use checkpoint::{
-    Candidate, Checkpoint, IdentifyDecision, IdentifyOutcome, RejectReason, VerifyDecision,
-    VerifyOutcome,
+    AuditLog, AuditPolicy, Candidate, Checkpoint, CheckpointOptions, IdentifyDecision,
+    IdentifyOutcome, Probe, RejectReason, VerifyDecision, VerifyOutcome, pixel_sha256,
 };
+pub use clock::now_rfc3339;
+pub use codec::StoredCrop;
 pub use enrol::{
-    AcceptedImage, ChangeReport, EnrolOptions, PersonEnrolment, Prepared, SkippedImage,
+    AcceptedImage, AddedImages, ChangeReport, EnrolOptions, PersonEnrolment, Prepared, ProbeImage,
+    SkippedImage, enrol, prepare_image, read_image, refit, remove,
 };
-pub use manifest::{AcquisitionMode, Manifest, StaffRecord, ThresholdSource, Thresholds};
+pub use integrity::{KEY_ENV, Key, MIN_KEY_BYTES, sha256_hex};
+pub use manifest::{
+    AcquisitionMode, ImageRecord, Manifest, ModelInfo, StaffRecord, ThresholdSource, Thresholds,
+};
 
 use crate::error::{Error, Result};
 use crate::face::{Acquisition, FaceBox, NormalisedFace};
 use crate::matcher::{MatcherIndex, StaffId, Template};
 use crate::subspace::SubspaceModel;
-use codec::StoredCrop;
-use integrity::Key;
 use store::{Snapshot, Store};
 
 impl From<AcquisitionMode> for Acquisition {

@@ -557,19 +557,20 @@ fn concurrent_enrolments_all_arrive() {
     assert_eq!(json(&o)["gallery_version"], 5, "one version per enrolment");
 }
 
-fn demo_gallery() -> Option<PathBuf> {
+/// The bundled demo gallery (committed in `gallery/`); its absence is a failure.
+fn demo_gallery() -> PathBuf {
     let g = repo().join("gallery");
-    if g.join("CURRENT").exists() {
-        Some(g)
-    } else {
-        println!("skipped: the demo gallery {} is not built", g.display());
-        None
-    }
+    assert!(
+        g.join("CURRENT").exists(),
+        "the demo gallery is expected at {} (committed in the repository)",
+        g.display()
+    );
+    g
 }
 
 #[test]
 fn demo_gallery_verifies_and_decides() {
-    let Some(g) = demo_gallery() else { return };
+    let g = demo_gallery();
     let tmp = tempfile::tempdir().unwrap();
     let audit = tmp.path().join("audit.log");
     let o = check(&g, DEMO_KEY);
@@ -594,13 +595,15 @@ fn demo_gallery_verifies_and_decides() {
     );
 }
 
-fn att_dir() -> Option<PathBuf> {
-    [
-        repo().join("../shared/data/att_faces"),
-        PathBuf::from("/work/shared/data/att_faces"),
-    ]
-    .into_iter()
-    .find(|d| d.join("s1/1.pgm").exists())
+/// The AT&T faces; their absence is a failure (only `#[ignore]`d tests use them).
+fn att_dir() -> PathBuf {
+    let d = repo().join("../shared/data/att_faces");
+    assert!(
+        d.join("s1/1.pgm").exists(),
+        "the AT&T faces are expected at {} (s1/1.pgm ... s40/10.pgm)",
+        d.display()
+    );
+    d
 }
 
 /// For the note: FMR and FNMR of the demo gallery at its stored threshold, on every AT&T image
@@ -610,11 +613,8 @@ fn att_dir() -> Option<PathBuf> {
 #[ignore = "measurement for the note (needs the AT&T data and the demo gallery)"]
 fn demo_gallery_accuracy() {
     use wavegate::face::{FacePipeline, PipelineOptions, features};
-    use wavegate::gallery::{Checkpoint, Gallery, integrity::Key};
-    let (Some(g), Some(att)) = (demo_gallery(), att_dir()) else {
-        println!("skipped: needs the demo gallery and the AT&T faces");
-        return;
-    };
+    use wavegate::gallery::{AuditLog, Checkpoint, CheckpointOptions, Gallery, Key, Probe};
+    let (g, att) = (demo_gallery(), att_dir());
     let key = Key::from_bytes(DEMO_KEY.as_bytes()).unwrap();
     let gallery = Gallery::open(&g, &key).unwrap();
     let t = gallery.threshold();
@@ -694,7 +694,12 @@ fn demo_gallery_accuracy() {
     println!(
         "identify: rank-1 {rank1_ok}/100 staff probes, identified correctly above threshold {open_ok}/100; non-staff unknown {unknown_rejected}/200"
     );
-    let mut cp = Checkpoint::new(gallery, PipelineOptions::default()).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let options = CheckpointOptions {
+        audit_log: AuditLog::File(tmp.path().join("audit.log")),
+        ..CheckpointOptions::default()
+    };
+    let mut cp = Checkpoint::new(gallery, options).unwrap();
     let mut names: Vec<_> = std::fs::read_dir(probes())
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -710,7 +715,9 @@ fn demo_gallery_accuracy() {
         } else {
             "s7".into()
         };
-        let v = cp.verify(&grey, &claim.parse().unwrap()).unwrap();
+        let v = cp
+            .verify(&Probe::frame(&grey, &stem), &claim.parse().unwrap())
+            .unwrap();
         println!(
             "probe {stem:7} claim {claim:4}: {:?} score {:.4}",
             v.decision,
@@ -745,7 +752,7 @@ fn frame_mode_detects_faces_and_reports_no_face() {
         json(&o)["error"]
             .as_str()
             .unwrap()
-            .contains("at least 2 enrolled images")
+            .contains("needs at least 2")
     );
     assert!(!g.join("CURRENT").exists(), "nothing stored");
     let o = run(wg(Some(KEY))
@@ -801,4 +808,139 @@ fn frame_mode_detects_faces_and_reports_no_face() {
         .arg(data().join("s35/1.pgm")));
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("frame mode"));
+}
+
+/// The checkpoint called from Rust (no binary involved in the decision) writes its audit
+/// line; `ChangesOnly` writes one line per change of decision, `EveryDecision` one per call.
+#[test]
+fn library_checkpoint_audits_every_decision_or_changes_only() {
+    use std::num::NonZeroUsize;
+    use wavegate::gallery::{
+        AuditLog, AuditPolicy, AuditRecord, Checkpoint, CheckpointOptions, Gallery, Key,
+        VerifyDecision, read_image,
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let key = Key::from_bytes(KEY.as_bytes()).unwrap();
+    let genuine = read_image(&data().join("s35/1.pgm"), &Default::default()).unwrap();
+    let impostor = read_image(&probes().join("s21_1.pgm"), &Default::default()).unwrap();
+    let s35 = "s35".parse().unwrap();
+    let lines = |p: &Path| -> Vec<AuditRecord> {
+        std::fs::read_to_string(p)
+            .unwrap_or_default()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    for (policy, want) in [
+        (AuditPolicy::EveryDecision, 5),
+        (AuditPolicy::ChangesOnly, 3),
+    ] {
+        let log = tmp.path().join(format!("{policy:?}.log"));
+        let options = CheckpointOptions {
+            audit_log: AuditLog::File(log.clone()),
+            audit_policy: policy,
+            ..CheckpointOptions::default()
+        };
+        let mut cp = Checkpoint::new(Gallery::open(&g, &key).unwrap(), options).unwrap();
+        let a = cp.verify(&genuine.probe(), &s35).unwrap();
+        assert_eq!(a.decision, VerifyDecision::Accepted, "{a:?}");
+        assert_eq!(
+            lines(&log).len(),
+            1,
+            "{policy:?}: the first decision is written"
+        );
+        cp.verify(&genuine.probe(), &s35).unwrap();
+        let r = cp.verify(&impostor.probe(), &s35).unwrap();
+        assert_eq!(r.decision, VerifyDecision::Rejected, "{r:?}");
+        cp.verify(&impostor.probe(), &s35).unwrap();
+        cp.identify(&genuine.probe(), NonZeroUsize::MIN).unwrap();
+        let got = lines(&log);
+        assert_eq!(got.len(), want, "{policy:?}: {got:?}");
+        let first = &got[0];
+        assert_eq!(
+            (first.command.as_str(), first.decision.as_str()),
+            ("verify", "accepted")
+        );
+        assert_eq!(first.claim.as_deref(), Some("s35"));
+        assert_eq!(first.image_sha256, genuine.sha256);
+        assert_eq!(first.image, genuine.source);
+        assert_eq!(first.score, a.score);
+        let last = got.last().unwrap();
+        assert_eq!(
+            (last.command.as_str(), last.identified.as_deref()),
+            ("identify", Some("s35"))
+        );
+    }
+    // The default log is audit.log in the gallery.
+    let mut cp = Checkpoint::new(Gallery::open(&g, &key).unwrap(), Default::default()).unwrap();
+    cp.verify(&genuine.probe(), &s35).unwrap();
+    assert_eq!(lines(&g.join("audit.log")).len(), 1);
+}
+
+/// The JSON field names of `verify`, `identify` and `detect` are the README's, in order.
+#[test]
+fn json_field_names_match_the_readme() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    // The documented names: the quoted words of the command's bullet, before the first
+    // nested object closes the list for that level.
+    let documented = |command: &str| -> Vec<String> {
+        let start = readme
+            .find(&format!("- `{command} --json`"))
+            .unwrap_or_else(|| panic!("README documents `{command} --json`"));
+        let rest = &readme[start..];
+        let end = rest[2..].find("\n- ").map_or(rest.len(), |e| e + 2);
+        let bullet = &rest[..end];
+        let body = &bullet[bullet.find('{').unwrap()..];
+        // Top-level names only: skip quoted words inside nested {...} or [...].
+        let (mut depth, mut names, mut cur, mut quoted) = (0i32, Vec::new(), String::new(), false);
+        for ch in body.chars() {
+            match ch {
+                '"' if quoted => {
+                    quoted = false;
+                    if depth == 1 {
+                        names.push(std::mem::take(&mut cur));
+                    }
+                    cur.clear();
+                }
+                '"' => quoted = true,
+                c if quoted => cur.push(c),
+                '{' | '[' => depth += 1,
+                '}' | ']' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        // "accepted"|"rejected" are values, not names.
+        let values = ["accepted", "rejected", "identified", "unknown"];
+        names.retain(|n| !values.contains(&n.as_str()));
+        names
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let audit = tmp.path().join("audit.log");
+    let keys =
+        |o: &Output| -> Vec<String> { json(o).as_object().unwrap().keys().cloned().collect() };
+    let mut want = documented("verify");
+    want.sort();
+    let o = verify(&g, KEY, "s35", &data().join("s35/1.pgm"), &audit);
+    let mut got = keys(&o);
+    got.sort();
+    assert_eq!(got, want, "verify --json vs README");
+    let o = run(wg(Some(KEY))
+        .args(["--json", "identify", "--gallery"])
+        .arg(&g)
+        .args(["--audit"])
+        .arg(&audit)
+        .arg(data().join("s35/1.pgm")));
+    let mut got = keys(&o);
+    got.sort();
+    let mut want = documented("identify");
+    want.sort();
+    assert_eq!(got, want, "identify --json vs README");
+    assert_eq!(json(&o)["schema_version"], wavegate::SCHEMA_VERSION);
 }
