@@ -370,14 +370,18 @@ impl WriteGuard<'_> {
         // 2. Give it its final name.
         let final_dir = versions.join(format!("v{version}"));
         fs::rename(&staging, &final_dir).map_err(|e| Error::io(&final_dir, e))?;
+        crash_point();
         sync_dir(&versions)?;
+        crash_point();
 
         // 3. Switch the pointer atomically.
         let tmp = root.join(format!("CURRENT.tmp-{}", std::process::id()));
         write_synced(&tmp, format!("v{version}\n").as_bytes())?;
         let current = root.join(CURRENT_FILE);
         fs::rename(&tmp, &current).map_err(|e| Error::io(&current, e))?;
+        crash_point();
         sync_dir(root)?;
+        crash_point();
 
         // 4. The old version is no longer reachable: remove it.
         self.remove_leftovers()
@@ -393,6 +397,7 @@ impl WriteGuard<'_> {
             } else {
                 root.join(VERSIONS_DIR).join(&name)
             };
+            crash_point();
             let res = if path.is_dir() {
                 fs::remove_dir_all(&path)
             } else {
@@ -452,8 +457,44 @@ fn write_synced(path: &Path, bytes: &[u8]) -> Result<()> {
         .create_new(true)
         .open(path)
         .map_err(|e| Error::io(path, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(path, e))?;
-    f.sync_all().map_err(|e| Error::io(path, e))
+    let (first, rest) = bytes.split_at(bytes.len() / 2);
+    f.write_all(first).map_err(|e| Error::io(path, e))?;
+    crash_point(); // a torn file
+    f.write_all(rest).map_err(|e| Error::io(path, e))?;
+    f.sync_all().map_err(|e| Error::io(path, e))?;
+    crash_point();
+    Ok(())
+}
+
+/// The environment variable of the crash test hook (see [`crash_point`]).
+pub(crate) const CRASH_AT_ENV: &str = "WAVEGATE_CRASH_AT";
+
+/// The exit code of a process stopped by the crash test hook.
+pub(crate) const CRASH_EXIT_CODE: i32 = 86;
+
+/// Test hook for the crash-safety test: when `WAVEGATE_CRASH_AT=k` is set, the process
+/// ends at the k-th crash point (k ≥ 1) of its gallery changes, as `kill -9` would at that
+/// moment: with `exit`, so no further write, rename or fsync of ours runs (gallery files are
+/// written unbuffered), and no core file is left. Crash points sit between every durable
+/// step of a change (inside and after each file write, after each rename, before each
+/// removal), so a test that runs k = 1, 2, ... until a change completes has stopped it at
+/// every step, the same way on a slow and a fast machine. Unset (always, in production), the
+/// cost is one relaxed atomic load.
+fn crash_point() {
+    use std::sync::OnceLock;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static AT: OnceLock<Option<u64>> = OnceLock::new();
+    static SEEN: AtomicU64 = AtomicU64::new(0);
+    let at = AT.get_or_init(|| {
+        std::env::var(CRASH_AT_ENV)
+            .ok()
+            .and_then(|v| v.parse().ok())
+    });
+    if let Some(at) = *at
+        && SEEN.fetch_add(1, Ordering::Relaxed) + 1 == at
+    {
+        std::process::exit(CRASH_EXIT_CODE);
+    }
 }
 
 /// fsyncs a directory so that the entries created or renamed in it are durable.

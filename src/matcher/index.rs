@@ -16,7 +16,7 @@ use std::num::NonZero;
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 
-use super::{Identification, Match, StaffId, Template};
+use super::{Match, StaffId, Template};
 use crate::error::{Error, Result};
 
 /// The tree dimensions available (templates longer than 64 use the first 64 in the tree).
@@ -297,16 +297,6 @@ impl MatcherIndex {
         }
     }
 
-    /// Open-set identification: the best match if its score is at least `threshold`,
-    /// otherwise unknown (with the closest candidate).
-    pub fn identify_open(&self, probe: &[f32], threshold: f32) -> Result<Identification> {
-        let best = self.try_identify(probe, 1)?.into_iter().next();
-        Ok(match best {
-            Some(m) if m.score >= threshold => Identification::Identified(m),
-            best => Identification::Unknown { best },
-        })
-    }
-
     /// 1:1 verification: the best score of the probe against the claimed member's
     /// templates, or `None` when that id is not enrolled (or the probe is invalid; see
     /// [`try_verify`](Self::try_verify)).
@@ -499,29 +489,6 @@ mod tests {
                 &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
                 3,
             ),
-        );
-    }
-
-    #[test]
-    fn open_set_decision() {
-        let templates = random_templates(10, 3, 16, 8);
-        let index = MatcherIndex::build(templates.clone()).unwrap();
-        let probe = templates[0].vector.clone();
-        match index.identify_open(&probe, 0.99).unwrap() {
-            Identification::Identified(m) => assert_eq!(m.staff_id, templates[0].staff_id),
-            other => panic!("expected identified, got {other:?}"),
-        }
-        let other: Vec<f32> = probe.iter().map(|v| -v).collect();
-        let closest = index.identify(&other, 1).remove(0);
-        assert_eq!(
-            index.identify_open(&other, closest.score + 0.01).unwrap(),
-            Identification::Unknown {
-                best: Some(closest.clone())
-            }
-        );
-        assert_eq!(
-            index.identify_open(&other, closest.score).unwrap(),
-            Identification::Identified(closest)
         );
     }
 

@@ -1,5 +1,6 @@
-//! Matching templates: staff ids, the kiddo index for 1:N identification and 1:1
-//! verification, and the open-set decision (identified or unknown).
+//! Matching templates: staff ids and the kiddo index for 1:N identification and 1:1
+//! verification. The decision (threshold, outcome, audit) is the
+//! [`Checkpoint`](crate::gallery::Checkpoint)'s.
 //!
 //! Scores are similarities, higher = more alike: the cosine of the two L2-normalised
 //! templates, in `[-1, 1]` (1 = same direction). On unit vectors the squared Euclidean
@@ -31,17 +32,4 @@ pub struct Match {
     /// Cosine similarity of the probe to that member's closest template, in `[-1, 1]`;
     /// higher = more alike.
     pub score: f32,
-}
-
-/// The open-set answer of [`MatcherIndex::identify_open`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "result", rename_all = "lowercase")]
-pub enum Identification {
-    /// The best match reaches the threshold.
-    Identified(Match),
-    /// Nobody reaches the threshold; `best` is the closest one, if anyone is enrolled.
-    Unknown {
-        /// The closest enrolled staff member, under the threshold.
-        best: Option<Match>,
-    },
 }

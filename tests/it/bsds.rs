@@ -5,22 +5,11 @@ use std::path::{Path, PathBuf};
 use wavegate::eval::bsds::{BenchmarkOptions, Split, evaluate_dataset, list_split};
 use wavegate::imageio::{Limits, read_grey};
 
-/// The shared BSDS500 folder, or `None` (with a message) when it is absent.
-fn bsds_root() -> Option<PathBuf> {
-    let candidates = [
-        PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data/bsds500"
-        )),
-        PathBuf::from("/work/shared/data/bsds500"),
-    ];
-    let found = candidates
-        .into_iter()
-        .find(|p| p.join("bench_sample/pb_png").is_dir());
-    if found.is_none() {
-        eprintln!("skipping: BSDS500 data not found at ../shared/data/bsds500");
-    }
-    found
+/// The shared BSDS500 folder (with the official bench sample); its absence is a failure.
+#[track_caller]
+fn bsds_root() -> PathBuf {
+    crate::shared::shared_data("bsds500/bench_sample/pb_png");
+    crate::shared::shared_data("bsds500")
 }
 
 /// Rows of whitespace-separated numbers.
@@ -35,7 +24,7 @@ fn read_table(path: &Path) -> Vec<Vec<f64>> {
 
 #[test]
 fn reproduces_the_official_bench_sample() {
-    let Some(root) = bsds_root() else { return };
+    let root = bsds_root();
     let pb = root.join("bench_sample/pb_png");
     let expected = root.join("bench_sample/expected_boundary_eval");
     let items: Vec<_> = list_split(&root, Split::Test)
@@ -149,7 +138,7 @@ fn wavegate(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn cli_scores_pb_maps_as_json() {
-    let Some(root) = bsds_root() else { return };
+    let root = bsds_root();
     let pb = root.join("bench_sample/pb_png");
     let out = wavegate(&[
         "--json",
@@ -188,7 +177,7 @@ fn cli_scores_pb_maps_as_json() {
 
 #[test]
 fn cli_table_without_json() {
-    let Some(root) = bsds_root() else { return };
+    let root = bsds_root();
     let pb = root.join("bench_sample/pb_png");
     let out = wavegate(&[
         "eval",
@@ -253,7 +242,7 @@ fn cli_bad_inputs_exit_2_with_one_line() {
     assert!(v["error"].as_str().unwrap().contains("images"), "{v}");
 
     // Zero thresholds.
-    let Some(root) = bsds_root() else { return };
+    let root = bsds_root();
     let out = wavegate(&[
         "eval",
         "edges",

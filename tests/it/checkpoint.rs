@@ -506,13 +506,79 @@ fn kill_enrolments(rounds: usize, seed: u64) {
     assert!(killed > 0, "no kill landed inside a change");
 }
 
+/// Stops an enrolment and a removal at every crash point in turn (the library's
+/// `WAVEGATE_CRASH_AT` test hook ends the process there as `kill -9` would); after every
+/// stop the gallery checks and holds the old or the new staff list. Deterministic: the same
+/// steps are hit on a slow and a fast machine.
 #[test]
 fn killed_changes_leave_the_old_or_the_new_gallery() {
-    kill_enrolments(30, 1);
+    const CRASH_EXIT: i32 = 86;
+    let tmp = tempfile::tempdir().unwrap();
+    let g = small_gallery(tmp.path());
+    let extra: Vec<PathBuf> = ["s21_1", "s24_5", "s28_7"]
+        .iter()
+        .map(|p| probes().join(format!("{p}.pgm")))
+        .collect();
+    let base: Vec<String> = staff_ids(&g);
+    let mut with_extra = base.clone();
+    with_extra.push("extra".into());
+    with_extra.sort();
+    let mut stops = [0usize; 2];
+    for (adding, stopped) in [true, false].into_iter().zip(stops.iter_mut()) {
+        let (before, after) = if adding {
+            (&base, &with_extra)
+        } else {
+            (&with_extra, &base)
+        };
+        let change = |adding: bool| {
+            let mut c = wg(Some(KEY));
+            if adding {
+                c.args(["enroll", "--gallery"])
+                    .arg(&g)
+                    .args(["--id", "extra"])
+                    .args(&extra);
+            } else {
+                c.args(["gallery", "remove", "extra", "--gallery"]).arg(&g);
+            }
+            c
+        };
+        for k in 1.. {
+            assert!(k < 1000, "the change never completed");
+            let o = run(change(adding).env("WAVEGATE_CRASH_AT", k.to_string()));
+            let chk = check(&g, KEY);
+            assert_eq!(code(&chk), 0, "stop {k}: gallery broken: {}", text(&chk));
+            let now = staff_ids(&g);
+            match code(&o) {
+                CRASH_EXIT => {
+                    assert!(&now == before || &now == after, "stop {k}: {now:?}");
+                    if &now == after {
+                        // Stopped after the switch (while cleaning up): undo, to stop the
+                        // same change at the next point.
+                        let undo = run(&mut change(!adding));
+                        assert_eq!(code(&undo), 0, "undo after stop {k}: {}", text(&undo));
+                    }
+                }
+                0 => {
+                    assert_eq!(&now, after, "completed change");
+                    break;
+                }
+                _ => panic!("stop {k}: {}", text(&o)),
+            }
+            *stopped += 1;
+        }
+    }
+    println!(
+        "stopped the enrolment at {} points, the removal at {}",
+        stops[0], stops[1]
+    );
+    assert!(
+        stops.iter().all(|&n| n >= 10),
+        "too few crash points: {stops:?}"
+    );
 }
 
 #[test]
-#[ignore = "long: 200 random kills (run with --ignored for the note)"]
+#[ignore = "long: 200 SIGKILLs at random moments (timing-dependent; the deterministic test is above)"]
 fn killed_changes_leave_the_old_or_the_new_gallery_200() {
     kill_enrolments(200, 2);
 }
@@ -731,10 +797,11 @@ fn demo_gallery_accuracy() {
 #[test]
 fn frame_mode_detects_faces_and_reports_no_face() {
     let yale = repo().join("tests/data/faces/yale");
-    if !yale.join("subject02.normal.png").exists() {
-        println!("skipped: {} is absent", yale.display());
-        return;
-    }
+    assert!(
+        yale.join("subject02.normal.png").exists(),
+        "the bundled Yale frames are expected in {} (committed)",
+        yale.display()
+    );
     let tmp = tempfile::tempdir().unwrap();
     let g = tmp.path().join("g");
     let blank = tmp.path().join("blank.pgm");

@@ -174,38 +174,19 @@ fn canny_equals_imageproc_up_to_the_documented_hysteresis_difference() {
     assert!(extra_pixels > 0);
 }
 
-/// The shared data folder, when present (CI has it beside the repository).
-fn shared_data() -> Option<std::path::PathBuf> {
-    [
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"),
-        "/work/shared/data",
-    ]
-    .iter()
-    .map(std::path::PathBuf::from)
-    .find(|p| p.is_dir())
-}
-
-/// One real BSDS500 image as grey, or `None` (with a message) when the data is absent.
-fn bsds_image() -> Option<Plane<u8>> {
-    let Some(dir) = shared_data() else {
-        eprintln!("skipping: shared data folder not found (../shared/data or /work/shared/data)");
-        return None;
-    };
-    let path = dir.join("bsds500/images/test/2018.jpg");
-    match wavegate::imageio::read_grey(&path, &Default::default()) {
-        Ok(p) => Some(p),
-        Err(e) => {
-            eprintln!("skipping: cannot read {}: {e}", path.display());
-            None
-        }
-    }
+/// One real BSDS500 image as grey; missing data is a failure.
+#[track_caller]
+fn bsds_image() -> Plane<u8> {
+    let path = crate::shared::shared_data("bsds500/images/test/2018.jpg");
+    wavegate::imageio::read_grey(&path, &Default::default())
+        .unwrap_or_else(|e| panic!("cannot read the shared image: {e}"))
 }
 
 #[test]
 fn dispatcher_outputs_have_the_promised_ranges() {
     use wavegate::edges::{Method, binary, detect, soft_boundaries};
     let mut images = canny_images(9);
-    images.extend(bsds_image());
+    images.push(bsds_image());
     for img in &images {
         for method in Method::ALL {
             let map = detect(method, img).unwrap();
@@ -224,7 +205,7 @@ fn dispatcher_outputs_have_the_promised_ranges() {
 #[test]
 fn real_image_gives_plausible_edge_densities() {
     use wavegate::edges::{Method, binary, soft_boundaries};
-    let Some(img) = bsds_image() else { return };
+    let img = bsds_image();
     let n = img.data().len() as f32;
     for method in Method::ALL {
         let bin = binary(method, &img).unwrap();
@@ -288,12 +269,9 @@ fn timing_640x480() {
     use wavegate::edges::log::{LogDetector, LogOptions, LogScratch};
     use wavegate::edges::sobel::{GradientScratch, sobel_gradients_into, sobel_into};
     use wavegate::edges::{EdgeMap, IntGradients, nms, prewitt, roberts};
-    let mut rng = ChaCha8Rng::seed_from_u64(640);
-    let img = match bsds_image() {
-        // Tile the real image to 640×480 so that the edge content is natural.
-        Some(b) => Plane::from_fn(640, 480, |x, y| b.get(x % b.width(), y % b.height())),
-        None => Plane::from_fn(640, 480, |_, _| rng.random::<u8>()),
-    };
+    // Tile the real image to 640×480 so that the edge content is natural.
+    let b = bsds_image();
+    let img = Plane::from_fn(640, 480, |x, y| b.get(x % b.width(), y % b.height()));
     let repeat = 200;
     let mut scratch = GradientScratch::default();
     let mut grads = IntGradients::new(0, 0);

@@ -10,14 +10,7 @@ use wavegate::face::{
 };
 use wavegate::imageio::{Limits, read_grey};
 
-fn shared_data() -> Option<PathBuf> {
-    [
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")),
-        PathBuf::from("/work/shared/data"),
-    ]
-    .into_iter()
-    .find(|p| p.is_dir())
-}
+use crate::shared::shared_data;
 
 fn bundled(rel: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/faces")).join(rel)
@@ -449,10 +442,7 @@ fn load_att(dir: &Path, pipeline: &mut FacePipeline) -> Vec<(usize, usize, Norma
 #[test]
 #[ignore = "measurement on the full AT&T set (../shared/data)"]
 fn att_5_5_nearest_neighbour() {
-    let Some(data) = shared_data() else {
-        println!("skipped: shared data not found");
-        return;
-    };
+    let data = shared_data("");
     let mut pipeline = FacePipeline::new(probe_options()).unwrap();
     let raw = |enrol: bool| -> Vec<(usize, Vec<f32>)> {
         let mut v = Vec::new();
@@ -539,10 +529,7 @@ fn att_5_5_nearest_neighbour() {
 #[test]
 #[ignore = "measurement on the full Yale set (../shared/data)"]
 fn yale_loo_nearest_neighbour() {
-    let Some(data) = shared_data() else {
-        println!("skipped: shared data not found");
-        return;
-    };
+    let data = shared_data("");
     let dir = data.join("yalefaces");
     let mut pipeline = FacePipeline::new(probe_options()).unwrap();
     let mut entries: Vec<_> = std::fs::read_dir(&dir)
@@ -635,11 +622,13 @@ fn yale_loo_nearest_neighbour() {
 #[test]
 #[ignore = "debug pictures of crops into $WAVEGATE_DEBUG_DIR"]
 fn debug_crops() {
-    let Some(data) = shared_data() else {
-        println!("skipped: shared data not found");
-        return;
-    };
-    let out = std::env::var("WAVEGATE_DEBUG_DIR").unwrap_or_else(|_| "/tmp/face_debug".into());
+    let data = shared_data("");
+    let out = std::env::var("WAVEGATE_DEBUG_DIR").unwrap_or_else(|_| {
+        std::env::temp_dir()
+            .join("face_debug")
+            .display()
+            .to_string()
+    });
     std::fs::create_dir_all(&out).unwrap();
     let mut pipeline = FacePipeline::new(PipelineOptions::default()).unwrap();
     let mut tiles = Vec::new();
@@ -777,10 +766,7 @@ fn protocols() {
     use wavegate::eval::biometric::faces::{
         Descriptions, Layout, Protocol, describe_all, evaluate, scan,
     };
-    let Some(data) = shared_data() else {
-        println!("skipped: shared data not found");
-        return;
-    };
+    let data = shared_data("");
     let mut options = wavegate::subspace::SubspaceOptions::default();
     if let Ok(k) = std::env::var("WAVEGATE_PCA") {
         options.pca_components = Some(k.parse().unwrap());

@@ -10,17 +10,7 @@ use wavegate::imageio::{Limits, read_grey};
 use wavegate::matcher::{MatcherIndex, StaffId, Template};
 use wavegate::subspace::{Projection, SubspaceModel, SubspaceOptions};
 
-fn shared(name: &str) -> Option<PathBuf> {
-    let candidates = [
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")).join(name),
-        PathBuf::from("/work/shared/data").join(name),
-    ];
-    let found = candidates.into_iter().find(|p| p.is_dir());
-    if found.is_none() {
-        println!("skipping: shared dataset {name} not found (../shared/data/{name})");
-    }
-    found
-}
+use crate::shared::shared_data as shared;
 
 /// The small AT&T subset bundled for the checkpoint tests (4 subjects × 3 images).
 fn bundled() -> PathBuf {
@@ -205,9 +195,7 @@ fn cli_eval_faces_bad_input_exits_2() {
 /// The full AT&T att-5-5 protocol on raw pixels (a baseline; reads the shared data).
 #[test]
 fn att_5_5_raw_pixels_baseline() {
-    let Some(att) = shared("att_faces") else {
-        return;
-    };
+    let att = shared("att_faces");
     let images = scan(&att, Layout::Att).unwrap();
     assert_eq!(images.len(), 400);
     let described = describe_all(

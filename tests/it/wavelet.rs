@@ -276,26 +276,13 @@ fn integer_53_tracks_float_53() {
 #[test]
 #[ignore = "long BSDS measurement; run in release with --ignored --nocapture"]
 fn bsds_tuning() {
-    use std::path::PathBuf;
     use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
     use wavegate::edges::{Method, hysteresis, nms, soft_boundaries};
     use wavegate::eval::bsds::BenchmarkOptions;
     use wavegate::eval::bsds::dataset::{Split, evaluate_dataset, list_split, quantize};
     use wavegate::imageio::{Limits, read_grey};
 
-    let root = [
-        PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data/bsds500"
-        )),
-        PathBuf::from("/work/shared/data/bsds500"),
-    ]
-    .into_iter()
-    .find(|p| p.is_dir());
-    let Some(root) = root else {
-        eprintln!("skipping: BSDS500 data not found at ../shared/data/bsds500");
-        return;
-    };
+    let root = crate::shared::shared_data("bsds500");
     let items = list_split(&root, Split::Val).unwrap();
     let thresholds: usize = std::env::var("WAVEGATE_TUNE_THRESHOLDS")
         .ok()
