@@ -1,7 +1,12 @@
 //! The line edge map of a face (Gao & Leung 2002): wavelet edges of the normalised crop,
-//! thinned by non-maximum suppression and hysteresis, linked into 8-connected pixel chains
+//! thinned by the edge detector's non-maximum suppression and hysteresis (`crate::edges`),
+//! linked into 8-connected pixel chains
 //! and approximated by polygons (Douglas-Peucker), whose sides are the line segments.
 
+use crate::edges::hysteresis::{
+    AutoThresholdOptions, Thresholds, auto_thresholds_with, hysteresis,
+};
+use crate::edges::nms::non_max_suppression;
 use crate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
 use crate::face::NormalisedFace;
 use crate::face::align::Point;
@@ -44,7 +49,8 @@ pub struct LineEdgeMap {
 pub struct LineOptions {
     /// Wavelet edge detector settings.
     pub edges: WaveletEdgeOptions,
-    /// Fraction of thinned edge pixels kept as strong seeds (the top fraction by strength).
+    /// Fraction of thinned edge pixels kept as strong seeds (the top fraction by strength,
+    /// from the histogram of [`auto_thresholds_with`]).
     pub strong_fraction: f32,
     /// Weak threshold as a fraction of the strong one (hysteresis).
     pub weak_ratio: f32,
@@ -97,8 +103,20 @@ pub fn line_edge_map_with(face: &NormalisedFace, options: &LineOptions) -> LineE
             segments: Vec::new(),
         };
     };
-    let thin = thin_edges(&edges.strength, &edges.gx, &edges.gy);
-    let binary = hysteresis(&thin, options.strong_fraction, options.weak_ratio);
+    let thin = non_max_suppression(&edges);
+    let auto = auto_thresholds_with(
+        &thin,
+        &AutoThresholdOptions {
+            high_quantile: 1.0 - options.strong_fraction.clamp(0.0, 1.0),
+            low_ratio: options.weak_ratio,
+        },
+    );
+    // A zero weak threshold would grow edges through the suppressed (zero) pixels.
+    let t = Thresholds {
+        low: auto.low.max(f32::MIN_POSITIVE),
+        high: auto.high.max(f32::MIN_POSITIVE),
+    };
+    let binary = hysteresis(&thin, t);
     let chains = link_chains(&binary);
     let mut segments = Vec::new();
     for chain in chains.iter().filter(|c| c.len() >= options.min_chain) {
@@ -118,76 +136,6 @@ pub fn line_edge_map_with(face: &NormalisedFace, options: &LineOptions) -> LineE
         height: h,
         segments,
     }
-}
-
-/// Non-maximum suppression along the gradient direction (four sectors); border is zero.
-pub fn thin_edges(strength: &Plane<f32>, gx: &Plane<f32>, gy: &Plane<f32>) -> Plane<f32> {
-    let (w, h) = strength.dims();
-    let mut out = Plane::new(w, h);
-    if w < 3 || h < 3 {
-        return out;
-    }
-    // tan(22.5°) and tan(67.5°).
-    const T1: f32 = 0.414_213_57;
-    const T2: f32 = 2.414_213_6;
-    for y in 1..h - 1 {
-        for x in 1..w - 1 {
-            let s = strength.get(x, y);
-            if s <= 0.0 {
-                continue;
-            }
-            let (dx, dy) = (gx.get(x, y), gy.get(x, y));
-            let (ax, ay) = (dx.abs(), dy.abs());
-            let (n1, n2) = if ay <= T1 * ax {
-                (strength.get(x - 1, y), strength.get(x + 1, y))
-            } else if ay >= T2 * ax {
-                (strength.get(x, y - 1), strength.get(x, y + 1))
-            } else if (dx > 0.0) == (dy > 0.0) {
-                (strength.get(x - 1, y - 1), strength.get(x + 1, y + 1))
-            } else {
-                (strength.get(x + 1, y - 1), strength.get(x - 1, y + 1))
-            };
-            if s >= n1 && s > n2 {
-                out.set(x, y, s);
-            }
-        }
-    }
-    out
-}
-
-/// Hysteresis on a thinned map: seeds are the top `strong_fraction` of non-zero pixels,
-/// grown through 8-connected pixels above `weak_ratio` × the seed threshold.
-pub fn hysteresis(thin: &Plane<f32>, strong_fraction: f32, weak_ratio: f32) -> Plane<u8> {
-    let (w, h) = thin.dims();
-    let mut out = Plane::new(w, h);
-    let mut values: Vec<f32> = thin.data().iter().copied().filter(|&v| v > 0.0).collect();
-    if values.is_empty() {
-        return out;
-    }
-    let keep = ((values.len() as f32 * strong_fraction.clamp(0.0, 1.0)).ceil() as usize)
-        .clamp(1, values.len());
-    let k = values.len() - keep;
-    let (_, &mut high, _) = values.select_nth_unstable_by(k, f32::total_cmp);
-    let low = high * weak_ratio.clamp(0.0, 1.0);
-    let mut stack = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            if thin.get(x, y) >= high && out.get(x, y) == 0 {
-                out.set(x, y, 1);
-                stack.push((x, y));
-                while let Some((cx, cy)) = stack.pop() {
-                    for (nx, ny) in neighbours(cx, cy, w, h) {
-                        if out.get(nx, ny) == 0 && thin.get(nx, ny) >= low && thin.get(nx, ny) > 0.0
-                        {
-                            out.set(nx, ny, 1);
-                            stack.push((nx, ny));
-                        }
-                    }
-                }
-            }
-        }
-    }
-    out
 }
 
 /// The 8 neighbours of (x, y) inside a w×h grid, 4-neighbours first.
@@ -382,24 +330,6 @@ mod tests {
             for p in c {
                 assert!(seen.insert((p.x as i32, p.y as i32)));
             }
-        }
-    }
-
-    #[test]
-    fn thinning_keeps_a_ridge_one_pixel_wide() {
-        // A vertical step edge blurred over 3 columns: strength peaks at x = 5.
-        let s = Plane::from_fn(12, 8, |x, _| match x {
-            4 | 6 => 0.5,
-            5 => 1.0,
-            _ => 0.0,
-        });
-        let gx = Plane::filled(12, 8, 1.0);
-        let gy = Plane::filled(12, 8, 0.0);
-        let t = thin_edges(&s, &gx, &gy);
-        for y in 1..7 {
-            assert_eq!(t.get(5, y), 1.0);
-            assert_eq!(t.get(4, y), 0.0);
-            assert_eq!(t.get(6, y), 0.0);
         }
     }
 }
