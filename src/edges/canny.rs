@@ -4,11 +4,11 @@
 //! The stages follow `imageproc::edges::canny` exactly up to the thinned strength: the blur is
 //! imageproc's (`σ` default 1.4, radius `ceil(2σ)`, `f32` accumulation, truncated to `u8` after
 //! each pass, replicated borders), the gradient is the integer Sobel of the blurred image, the
-//! strength its L2 norm, and [`non_max_suppression`] keeps ties and zeroes the frame as
+//! strength its L2 norm, and [`non_max_suppression`](crate::edges::nms::non_max_suppression) keeps ties and zeroes the frame as
 //! imageproc does. The thinned planes are therefore equal.
 //!
 //! The one difference is the hysteresis: ours follows all eight neighbours
-//! ([`hysteresis`]). imageproc 0.27's tracking loop visits only six — (x+1, y), (x+1, y+1),
+//! ([`hysteresis`](crate::edges::hysteresis::hysteresis)). imageproc 0.27's tracking loop visits only six — (x+1, y), (x+1, y+1),
 //! (x, y+1), (x−1, y−1), (x−1, y), (x−1, y+1) — and so misses weak pixels reachable only
 //! upwards or up-right, (x, y−1) and (x+1, y−1). Our edges are a superset of imageproc's, and
 //! equal to them when its six-neighbour tracking is replayed on our thinned plane (a test does

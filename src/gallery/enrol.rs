@@ -37,7 +37,7 @@ pub struct EnrolOptions {
     /// Target false-match rate for the threshold; `None` keeps the gallery's current target
     /// ([`DEFAULT_TARGET_FMR`] for a new gallery).
     pub target_fmr: Option<f64>,
-    /// How the model is fitted (default: [`calibrate::gallery_subspace_options`]).
+    /// How the model is fitted (default: the gallery's LDA settings, with regularisation).
     pub subspace: SubspaceOptions,
     /// Replaces the gallery's key hint (shown when no key is set); `None` keeps it.
     pub key_hint: Option<String>,

@@ -78,7 +78,7 @@ pub struct ImageRecord {
     pub enrolled: String,
 }
 
-/// One enrolled person. Their crops, in the order of `images`, are in [`crops_file`]`(id)`.
+/// One enrolled person. Their crops, in the order of `images`, are in `crops/<id>.crops`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StaffRecord {
@@ -98,9 +98,9 @@ pub struct StaffRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
-    /// Always [`FORMAT`].
+    /// Always `"wavegate-gallery"`.
     pub format: String,
-    /// [`FORMAT_VERSION`].
+    /// The manifest format version (now 1).
     pub format_version: u32,
     /// Counter raised by every change; equals the `n` of `versions/v<n>`.
     pub gallery_version: u64,
