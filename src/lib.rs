@@ -20,6 +20,7 @@
 //! ```
 
 #![deny(missing_docs)]
+#![warn(unreachable_pub)]
 
 pub mod edges;
 pub mod error;

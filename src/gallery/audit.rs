@@ -44,7 +44,7 @@ pub struct AuditRecord {
 }
 
 /// Appends `record` as one JSON line to `path` (created if needed), then flushes and fsyncs.
-pub fn append(path: &Path, record: &AuditRecord) -> Result<()> {
+pub(super) fn append(path: &Path, record: &AuditRecord) -> Result<()> {
     let mut line = serde_json::to_vec(record)
         .map_err(|e| Error::Internal(format!("cannot serialise audit record: {e}")))?;
     line.push(b'\n');

@@ -25,18 +25,18 @@ use crate::subspace::{SubspaceModel, SubspaceOptions};
 /// Default target false-match rate.
 pub const DEFAULT_TARGET_FMR: f64 = 1e-3;
 /// Most cross-validation folds used.
-pub const MAX_FOLDS: usize = 5;
+pub(super) const MAX_FOLDS: usize = 5;
 /// Conservative default when there are no impostor scores at all (one person enrolled).
-pub const DEFAULT_THRESHOLD_NO_IMPOSTORS: f32 = 0.9;
+pub(super) const DEFAULT_THRESHOLD_NO_IMPOSTORS: f32 = 0.9;
 /// Lowest conservative default.
-pub const DEFAULT_THRESHOLD_FLOOR: f32 = 0.5;
+pub(super) const DEFAULT_THRESHOLD_FLOOR: f32 = 0.5;
 /// Margin added above the highest impostor score seen, for the conservative default.
-pub const DEFAULT_THRESHOLD_MARGIN: f32 = 0.1;
+pub(super) const DEFAULT_THRESHOLD_MARGIN: f32 = 0.1;
 /// Highest conservative default (1.0 would refuse everyone).
-pub const DEFAULT_THRESHOLD_CAP: f32 = 0.99;
+pub(super) const DEFAULT_THRESHOLD_CAP: f32 = 0.99;
 
 /// LDA ridge of the gallery's model (see [`gallery_subspace_options`]).
-pub const GALLERY_LDA_REGULARISATION: f64 = 0.1;
+pub(super) const GALLERY_LDA_REGULARISATION: f64 = 0.1;
 
 /// The subspace options galleries are fitted with: PCA then LDA, whitened, with an LDA ridge
 /// of [`GALLERY_LDA_REGULARISATION`].
@@ -46,7 +46,7 @@ pub const GALLERY_LDA_REGULARISATION: f64 = 0.1;
 /// directions: on AT&T s1-s20 (images 1-5 fitted, 6-10 held out) the highest impostor
 /// cosine was 0.997-1.000 and the EER 26-35%; with the ridge, 0.71-0.73 and 2-22% (raw
 /// pixels / this build's face features).
-pub fn gallery_subspace_options() -> SubspaceOptions {
+pub(super) fn gallery_subspace_options() -> SubspaceOptions {
     SubspaceOptions {
         regularisation: GALLERY_LDA_REGULARISATION,
         ..SubspaceOptions::default()
@@ -55,7 +55,7 @@ pub fn gallery_subspace_options() -> SubspaceOptions {
 
 /// Cross-validated scores among the enrolled images.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct CrossValidatedScores {
+pub(super) struct CrossValidatedScores {
     /// Held-out image against its own person's training templates.
     pub genuine: Vec<f32>,
     /// Held-out image against another person's training templates (both enrolled).
@@ -71,7 +71,7 @@ pub struct CrossValidatedScores {
 ///
 /// `features[s]` belongs to person `people[s]`, an index into `ids`. Samples of one person
 /// are taken in the order given.
-pub fn cross_validated_scores(
+pub(super) fn cross_validated_scores(
     features: &[Vec<f32>],
     people: &[usize],
     ids: &[StaffId],
@@ -181,14 +181,14 @@ fn assign_folds(people: &[usize], n_people: usize) -> Vec<usize> {
 }
 
 /// Impostor scores needed to calibrate at `target_fmr`: `ceil(1 / target_fmr)`.
-pub fn impostor_scores_needed(target_fmr: f64) -> usize {
+pub(super) fn impostor_scores_needed(target_fmr: f64) -> usize {
     (1.0 / target_fmr).ceil() as usize
 }
 
 /// The documented conservative default: the highest impostor score seen plus
 /// [`DEFAULT_THRESHOLD_MARGIN`], kept within [[`DEFAULT_THRESHOLD_FLOOR`],
 /// [`DEFAULT_THRESHOLD_CAP`]]; [`DEFAULT_THRESHOLD_NO_IMPOSTORS`] when there is none.
-pub fn conservative_default(max_impostor: Option<f32>) -> f32 {
+pub(super) fn conservative_default(max_impostor: Option<f32>) -> f32 {
     match max_impostor {
         None => DEFAULT_THRESHOLD_NO_IMPOSTORS,
         Some(m) => {
@@ -199,7 +199,7 @@ pub fn conservative_default(max_impostor: Option<f32>) -> f32 {
 
 /// Chooses the threshold for `target_fmr` from cross-validated scores (both kinds of
 /// impostor scores together) and records how.
-pub fn choose_threshold(scores: &CrossValidatedScores, target_fmr: f64) -> Thresholds {
+pub(super) fn choose_threshold(scores: &CrossValidatedScores, target_fmr: f64) -> Thresholds {
     let needed = impostor_scores_needed(target_fmr);
     let impostor: Vec<f32> = scores
         .impostor

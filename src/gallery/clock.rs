@@ -15,7 +15,7 @@ pub fn now_rfc3339() -> String {
 }
 
 /// Formats seconds since the Unix epoch as RFC 3339 UTC (`YYYY-MM-DDThh:mm:ssZ`).
-pub fn rfc3339_from_unix(secs: u64) -> String {
+pub(super) fn rfc3339_from_unix(secs: u64) -> String {
     let days = secs / 86_400;
     let rem = secs % 86_400;
     let (year, month, day) = civil_from_days(days as i64);

@@ -46,7 +46,7 @@ pub struct StoredCrop {
 
 /// One stored template: a staff id (validated by the caller) and its vector.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StoredTemplate {
+pub(super) struct StoredTemplate {
     /// Staff id as stored.
     pub staff_id: String,
     /// Projected, normalised template.
@@ -54,7 +54,7 @@ pub struct StoredTemplate {
 }
 
 /// Encodes crops to the crops file format.
-pub fn encode_crops(crops: &[StoredCrop]) -> Vec<u8> {
+pub(super) fn encode_crops(crops: &[StoredCrop]) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(CROPS_MAGIC);
     put_u32(&mut out, FORMAT_VERSION);
@@ -75,7 +75,7 @@ pub fn encode_crops(crops: &[StoredCrop]) -> Vec<u8> {
 }
 
 /// Decodes a crops file; `path` is only used in messages.
-pub fn decode_crops(bytes: &[u8], path: &Path) -> Result<Vec<StoredCrop>> {
+pub(super) fn decode_crops(bytes: &[u8], path: &Path) -> Result<Vec<StoredCrop>> {
     let mut r = Cursor::new(bytes, path);
     r.magic(CROPS_MAGIC)?;
     r.version()?;
@@ -110,7 +110,7 @@ pub fn decode_crops(bytes: &[u8], path: &Path) -> Result<Vec<StoredCrop>> {
 }
 
 /// Encodes templates (all of dimension `dim`) to the templates file format.
-pub fn encode_templates(templates: &[StoredTemplate], dim: usize) -> Result<Vec<u8>> {
+pub(super) fn encode_templates(templates: &[StoredTemplate], dim: usize) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     out.extend_from_slice(TEMPLATES_MAGIC);
     put_u32(&mut out, FORMAT_VERSION);
@@ -136,7 +136,7 @@ pub fn encode_templates(templates: &[StoredTemplate], dim: usize) -> Result<Vec<
 }
 
 /// Decodes a templates file; returns the templates and their dimension.
-pub fn decode_templates(bytes: &[u8], path: &Path) -> Result<(Vec<StoredTemplate>, usize)> {
+pub(super) fn decode_templates(bytes: &[u8], path: &Path) -> Result<(Vec<StoredTemplate>, usize)> {
     let mut r = Cursor::new(bytes, path);
     r.magic(TEMPLATES_MAGIC)?;
     r.version()?;

@@ -116,7 +116,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// The tag file's content: algorithm, key id and tag.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TagRecord {
+pub(crate) struct TagRecord {
     /// Always `"HMAC-SHA256"`.
     pub algorithm: String,
     /// [`Key::key_id`] of the key that signed.
@@ -126,7 +126,7 @@ pub struct TagRecord {
 }
 
 /// The algorithm name stored in [`TagRecord::algorithm`].
-pub const ALGORITHM: &str = "HMAC-SHA256";
+pub(super) const ALGORITHM: &str = "HMAC-SHA256";
 
 /// Length and SHA-256 of one stored file: what the tag binds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -153,7 +153,7 @@ impl FileDigest {
 }
 
 /// The digest of every file (each file is hashed once, for the tag and the manifest check).
-pub fn digests(files: &BTreeMap<String, Vec<u8>>) -> BTreeMap<String, FileDigest> {
+pub(super) fn digests(files: &BTreeMap<String, Vec<u8>>) -> BTreeMap<String, FileDigest> {
     files
         .iter()
         .map(|(p, c)| (p.clone(), FileDigest::of(c)))
@@ -163,7 +163,7 @@ pub fn digests(files: &BTreeMap<String, Vec<u8>>) -> BTreeMap<String, FileDigest
 /// The raw tag over files given by their digests (relative path → digest): HMAC-SHA256 of a
 /// domain prefix followed, for each file in path order, by the path, a NUL, the length as
 /// u64 little-endian and the SHA-256 of the content.
-pub fn compute_tag(key: &Key, files: &BTreeMap<String, FileDigest>) -> [u8; 32] {
+pub(super) fn compute_tag(key: &Key, files: &BTreeMap<String, FileDigest>) -> [u8; 32] {
     mac_over(key, files).finalize().into_bytes().into()
 }
 
@@ -180,7 +180,7 @@ fn mac_over(key: &Key, files: &BTreeMap<String, FileDigest>) -> HmacSha256 {
 }
 
 /// Signs the files with these digests: the record to store beside them.
-pub fn sign(key: &Key, files: &BTreeMap<String, FileDigest>) -> TagRecord {
+pub(super) fn sign(key: &Key, files: &BTreeMap<String, FileDigest>) -> TagRecord {
     TagRecord {
         algorithm: ALGORITHM.to_string(),
         key_id: key.key_id(),
@@ -190,7 +190,7 @@ pub fn sign(key: &Key, files: &BTreeMap<String, FileDigest>) -> TagRecord {
 
 /// Why a tag check failed.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum TagMismatch {
+pub(super) enum TagMismatch {
     /// The record was made with another key (its key id differs from ours).
     OtherKey {
         /// Key id stored with the tag.
@@ -227,7 +227,7 @@ impl std::fmt::Display for TagMismatch {
 }
 
 /// Checks `record` against `files` in constant time; `Err` says why it does not match.
-pub fn check(
+pub(super) fn check(
     key: &Key,
     files: &BTreeMap<String, FileDigest>,
     record: &TagRecord,

@@ -8,22 +8,22 @@ use crate::error::{Error, Result};
 use crate::gallery::integrity::FileDigest;
 
 /// Value of [`Manifest::format`].
-pub const FORMAT: &str = "wavegate-gallery";
+pub(super) const FORMAT: &str = "wavegate-gallery";
 /// Manifest format version written by this build (and the only one it reads).
-pub const FORMAT_VERSION: u32 = 1;
+pub(super) const FORMAT_VERSION: u32 = 1;
 /// Manifest file name inside a version.
-pub const MANIFEST_FILE: &str = "manifest.json";
+pub(super) const MANIFEST_FILE: &str = "manifest.json";
 /// Thresholds file name inside a version.
-pub const THRESHOLDS_FILE: &str = "thresholds.json";
+pub(super) const THRESHOLDS_FILE: &str = "thresholds.json";
 /// Model file name inside a version (present when at least one person is enrolled).
-pub const MODEL_FILE: &str = "model.bin";
+pub(super) const MODEL_FILE: &str = "model.bin";
 /// Templates file name inside a version.
-pub const TEMPLATES_FILE: &str = "templates.bin";
+pub(super) const TEMPLATES_FILE: &str = "templates.bin";
 /// Directory of the per-person crops files inside a version.
-pub const CROPS_DIR: &str = "crops";
+pub(super) const CROPS_DIR: &str = "crops";
 
 /// The crops file of one person, relative to the version directory.
-pub fn crops_file(staff_id: &str) -> String {
+pub(super) fn crops_file(staff_id: &str) -> String {
     format!("{CROPS_DIR}/{staff_id}.crops")
 }
 

@@ -24,15 +24,15 @@ use crate::error::{Error, Result};
 use crate::gallery::integrity::{self, FileDigest, Key, TagRecord};
 
 /// Name of the pointer file.
-pub const CURRENT_FILE: &str = "CURRENT";
+pub(super) const CURRENT_FILE: &str = "CURRENT";
 /// Name of the lock file.
-pub const LOCK_FILE: &str = "LOCK";
+pub(super) const LOCK_FILE: &str = "LOCK";
 /// Name of the directory holding versions.
-pub const VERSIONS_DIR: &str = "versions";
+pub(super) const VERSIONS_DIR: &str = "versions";
 /// Name of the tag file inside a version directory.
-pub const TAG_FILE: &str = "TAG";
+pub(super) const TAG_FILE: &str = "TAG";
 /// Largest stored file accepted when reading (a damaged size must not exhaust memory).
-pub const MAX_FILE_BYTES: u64 = 256 << 20;
+pub(super) const MAX_FILE_BYTES: u64 = 256 << 20;
 /// Deepest directory nesting inside a version.
 const MAX_DEPTH: usize = 3;
 /// How often a reader re-reads the pointer when its version vanished under it.
@@ -40,13 +40,13 @@ const READ_RETRIES: usize = 8;
 
 /// A gallery directory on disk.
 #[derive(Clone, Debug)]
-pub struct Store {
+pub(crate) struct Store {
     root: PathBuf,
 }
 
 /// One version's files as read from disk (relative `/`-separated path → bytes), `TAG` excluded.
 #[derive(Clone, Debug)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     /// The version number (the `n` of `versions/v<n>`).
     pub version: u64,
     /// Every file of the version except `TAG`.
@@ -59,7 +59,7 @@ pub struct Snapshot {
 
 /// What a read found wrong with the tag, when reading without requiring it to match.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum TagStatus {
+pub(crate) enum TagStatus {
     /// The tag matches the content under the given key.
     Valid,
     /// The tag is missing or does not match; the text says why.
@@ -68,7 +68,7 @@ pub enum TagStatus {
 
 impl Snapshot {
     /// Checks the tag against the content under `key`.
-    pub fn tag_status(&self, key: &Key) -> TagStatus {
+    pub(crate) fn tag_status(&self, key: &Key) -> TagStatus {
         match &self.tag {
             None => TagStatus::Invalid("integrity tag does not match: TAG file is missing".into()),
             Some(rec) => match integrity::check(key, &self.digests, rec) {
@@ -81,19 +81,19 @@ impl Snapshot {
 
 /// Proof of holding the gallery's exclusive lock; released on drop.
 #[derive(Debug)]
-pub struct WriteGuard<'a> {
+pub(crate) struct WriteGuard<'a> {
     store: &'a Store,
     _lock: File,
 }
 
 impl Store {
     /// A store rooted at `root` (nothing is touched until a read or a lock).
-    pub fn new(root: impl Into<PathBuf>) -> Self {
+    pub(crate) fn new(root: impl Into<PathBuf>) -> Self {
         Store { root: root.into() }
     }
 
     /// The gallery root directory.
-    pub fn root(&self) -> &Path {
+    pub(crate) fn root(&self) -> &Path {
         &self.root
     }
 
@@ -105,7 +105,7 @@ impl Store {
     }
 
     /// The live version number; `None` when the directory holds no gallery yet.
-    pub fn current_version(&self) -> Result<Option<u64>> {
+    pub(crate) fn current_version(&self) -> Result<Option<u64>> {
         let path = self.root.join(CURRENT_FILE);
         let text = match fs::read(&path) {
             Ok(t) => t,
@@ -129,7 +129,7 @@ impl Store {
     }
 
     /// Reads the live version without checking its tag; `None` when there is no gallery.
-    pub fn read_unchecked(&self) -> Result<Option<Snapshot>> {
+    pub(crate) fn read_unchecked(&self) -> Result<Option<Snapshot>> {
         let mut last_version = None;
         for _ in 0..READ_RETRIES {
             let Some(version) = self.current_version()? else {
@@ -155,7 +155,7 @@ impl Store {
 
     /// Reads the live version and checks its tag under `key`; missing gallery and any
     /// mismatch are errors (the message says the integrity tag does not match).
-    pub fn read(&self, key: &Key) -> Result<Snapshot> {
+    pub(crate) fn read(&self, key: &Key) -> Result<Snapshot> {
         let snap = self.read_unchecked()?.ok_or_else(|| self.not_a_gallery())?;
         match snap.tag_status(key) {
             TagStatus::Valid => Ok(snap),
@@ -167,7 +167,7 @@ impl Store {
     }
 
     /// The error for a directory that holds no gallery.
-    pub fn not_a_gallery(&self) -> Error {
+    pub(crate) fn not_a_gallery(&self) -> Error {
         Error::NotAGallery {
             path: self.root.clone(),
             reason: if self.root.exists() {
@@ -253,7 +253,7 @@ impl Store {
     }
 
     /// Takes the exclusive write lock (waits for other writers), creating the root if needed.
-    pub fn lock(&self) -> Result<WriteGuard<'_>> {
+    pub(crate) fn lock(&self) -> Result<WriteGuard<'_>> {
         if !self.root.exists() {
             fs::create_dir_all(&self.root).map_err(|e| Error::io(&self.root, e))?;
             if let Some(parent) = self.root.parent() {
@@ -286,7 +286,7 @@ impl Store {
     }
 
     /// Entries under `versions/` that are not the live version (left by an interrupted change).
-    pub fn leftovers(&self) -> Result<Vec<String>> {
+    pub(crate) fn leftovers(&self) -> Result<Vec<String>> {
         let current = self.current_version()?;
         let dir = self.root.join(VERSIONS_DIR);
         let mut out = Vec::new();
@@ -316,7 +316,7 @@ impl Store {
 
 impl WriteGuard<'_> {
     /// The live version, read and tag-checked under the lock; `None` when there is no gallery yet.
-    pub fn read(&self, key: &Key) -> Result<Option<Snapshot>> {
+    pub(crate) fn read(&self, key: &Key) -> Result<Option<Snapshot>> {
         match self.store.current_version()? {
             None => Ok(None),
             Some(_) => self.store.read(key).map(Some),
@@ -324,13 +324,18 @@ impl WriteGuard<'_> {
     }
 
     /// The number the next committed version will get.
-    pub fn next_version(&self) -> Result<u64> {
+    pub(crate) fn next_version(&self) -> Result<u64> {
         Ok(self.store.current_version()?.unwrap_or(0) + 1)
     }
 
     /// Writes `files` as version `version` (which must be [`Self::next_version`]), signs it with
     /// `key`, makes it live atomically and removes older versions and leftovers.
-    pub fn commit(&self, version: u64, files: &BTreeMap<String, Vec<u8>>, key: &Key) -> Result<()> {
+    pub(crate) fn commit(
+        &self,
+        version: u64,
+        files: &BTreeMap<String, Vec<u8>>,
+        key: &Key,
+    ) -> Result<()> {
         let expected = self.next_version()?;
         if version != expected {
             return Err(Error::Internal(format!(

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::plane::Plane;
 
 /// The deepest decomposition accepted (a 2^30-sample signal is already far past any image).
-pub const MAX_LEVELS: usize = 30;
+pub(super) const MAX_LEVELS: usize = 30;
 
 fn check_levels(levels: usize) -> Result<()> {
     if levels == 0 || levels > MAX_LEVELS {

@@ -59,12 +59,19 @@ fn glyph(c: char) -> [u8; 7] {
 }
 
 /// Width in pixels of `text` drawn at `scale`.
-pub fn text_width(text: &str, scale: u32) -> u32 {
+pub(super) fn text_width(text: &str, scale: u32) -> u32 {
     text.chars().count() as u32 * 6 * scale
 }
 
 /// Draws `text` with its top-left corner at `(x, y)`; pixels off the image are skipped.
-pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, scale: u32, colour: Rgb<u8>) {
+pub(super) fn draw_text(
+    img: &mut RgbImage,
+    x: i64,
+    y: i64,
+    text: &str,
+    scale: u32,
+    colour: Rgb<u8>,
+) {
     let s = scale as i64;
     for (k, c) in text.chars().enumerate() {
         let x0 = x + k as i64 * 6 * s;
