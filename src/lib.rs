@@ -14,6 +14,7 @@ pub mod imageio;
 pub mod matcher;
 pub mod plane;
 pub mod predict;
+pub mod robot;
 pub mod subspace;
 pub mod wavelet;
 

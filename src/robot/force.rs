@@ -1,0 +1,308 @@
+//! Force feedback: the force the teleoperator feels on the joystick, from the robot's
+//! clearance, by a documented repulsive law.
+//!
+//! The magnitude at clearance `d` (in the report's units) is, before the dead zone and cap:
+//! * [`ForceLaw::Khatib`]: Khatib's repulsive potential gradient `k (1/d − 1/d0) / d²` for
+//!   `d < d0` (O. Khatib, "Real-time obstacle avoidance for manipulators and mobile robots",
+//!   1986), infinite at contact;
+//! * [`ForceLaw::Ramp`]: the saturating linear ramp `k (d0 − d)` for `d < d0`;
+//!
+//! and 0 for `d ≥ d0`. Then the dead zone `z` is subtracted and the result capped:
+//! `clamp(law(d) − z, 0, max)`, so that the force is zero beyond `d0`, grows as `d` falls,
+//! never exceeds `max`, and is continuous in `d` (the subtraction, unlike a cut-off, leaves
+//! no jump). The direction pushes away from the obstacle: along the report's `away` vector
+//! ([`Combine::Nearest`]), or the sum over the scan's sectors of each sector's magnitude
+//! pointing away from its bearing, capped at `max` ([`Combine::Sectors`]).
+//!
+//! The force is in the grid's frame (image: x to the right, y downwards) and in the
+//! joystick's force unit, `max` being full scale.
+
+use crate::error::{Error, Result};
+use crate::robot::obstacles::{ObstacleReport, Robot};
+
+/// The repulsive law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForceLaw {
+    /// `k (1/d − 1/d0) / d²`: soft far away, very steep close in.
+    Khatib,
+    /// `k (d0 − d)`: linear in the distance.
+    Ramp,
+}
+
+/// Which obstacles push.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Combine {
+    /// Only the nearest obstacle, along the direction away from it.
+    Nearest,
+    /// Every scan sector, each pushing away from its bearing with its own clearance.
+    Sectors,
+}
+
+/// The force law's settings; distances are in the report's units (pixels or metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceOptions {
+    /// The law.
+    pub law: ForceLaw,
+    /// The law's gain `k` (see [`ForceOptions::gain_saturating_at`] to choose it).
+    pub gain: f32,
+    /// Influence distance `d0`: no force at or beyond it.
+    pub influence: f32,
+    /// Subtracted from the law's magnitude (so that far obstacles give exactly zero without a
+    /// jump), at least 0.
+    pub dead_zone: f32,
+    /// The largest magnitude (the joystick's full scale), positive.
+    pub max: f32,
+    /// Which obstacles push.
+    pub combine: Combine,
+}
+
+impl Default for ForceOptions {
+    /// Khatib, `d0` = 100 (pixels), full scale 1 reached at a quarter of `d0`, dead zone
+    /// 0.01, nearest obstacle only.
+    fn default() -> Self {
+        ForceOptions::for_influence(ForceLaw::Khatib, 100.0)
+    }
+}
+
+impl ForceOptions {
+    /// The defaults for influence distance `d0` (full scale 1 reached at `d0 / 4`, dead zone
+    /// 0.01, nearest obstacle only).
+    pub fn for_influence(law: ForceLaw, d0: f32) -> Self {
+        let mut o = ForceOptions {
+            law,
+            gain: 1.0,
+            influence: d0,
+            dead_zone: 0.01,
+            max: 1.0,
+            combine: Combine::Nearest,
+        };
+        o.gain = o.gain_saturating_at(0.25 * d0);
+        o
+    }
+
+    /// The gain with which the force reaches `max` (after the dead zone) at clearance
+    /// `d_full` (in `(0, d0)`); NaN when `d_full` is outside that range.
+    pub fn gain_saturating_at(&self, d_full: f32) -> f32 {
+        let (d0, top) = (self.influence, self.max + self.dead_zone);
+        if !(d_full > 0.0 && d_full < d0) {
+            return f32::NAN;
+        }
+        match self.law {
+            ForceLaw::Khatib => top * d_full * d_full / (1.0 / d_full - 1.0 / d0),
+            ForceLaw::Ramp => top / (d0 - d_full),
+        }
+    }
+
+    /// Checks every setting (positive gain, influence and maximum, dead zone at least 0).
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Parameter {
+                    name,
+                    value: v.to_string(),
+                    expected: "a positive, finite number",
+                })
+            }
+        };
+        positive("force gain", self.gain)?;
+        positive("influence distance", self.influence)?;
+        positive("maximum force", self.max)?;
+        if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
+            return Err(Error::Parameter {
+                name: "force dead zone",
+                value: self.dead_zone.to_string(),
+                expected: "a finite number of at least 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// The magnitude at clearance `d` (see the module docs); 0 for NaN.
+    pub fn magnitude(&self, d: f32) -> f32 {
+        let d0 = self.influence;
+        if d.is_nan() || d >= d0 {
+            return 0.0;
+        }
+        let d = d.max(0.0);
+        let raw = match self.law {
+            ForceLaw::Khatib => {
+                if d == 0.0 {
+                    f32::INFINITY
+                } else {
+                    self.gain * (1.0 / d - 1.0 / d0) / (d * d)
+                }
+            }
+            ForceLaw::Ramp => self.gain * (d0 - d),
+        };
+        (raw - self.dead_zone).clamp(0.0, self.max)
+    }
+
+    /// The force for one report of `robot` (whose sector bearings it needs).
+    pub fn force(&self, report: &ObstacleReport, robot: &Robot) -> Force {
+        match self.combine {
+            Combine::Nearest => match (report.clearance, report.away) {
+                (Some(d), Some(away)) => {
+                    let m = self.magnitude(d);
+                    Force::new(m * away.x, m * away.y)
+                }
+                // An obstacle on the reference point: full force, no direction to give.
+                _ => Force::new(0.0, 0.0),
+            },
+            Combine::Sectors => {
+                let (mut fx, mut fy) = (0.0f32, 0.0f32);
+                for (c, &a) in report.sector_clearance.iter().zip(robot.bearings()) {
+                    if let Some(d) = c {
+                        let m = self.magnitude(*d);
+                        fx -= m * a.cos();
+                        fy -= m * a.sin();
+                    }
+                }
+                let n = fx.hypot(fy);
+                let scale = if n > self.max { self.max / n } else { 1.0 };
+                Force::new(fx * scale, fy * scale)
+            }
+        }
+    }
+}
+
+/// A force on the joystick.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Force {
+    /// Horizontal component (grid +x).
+    pub fx: f32,
+    /// Vertical component (grid +y).
+    pub fy: f32,
+    /// Length of `(fx, fy)`.
+    pub magnitude: f32,
+}
+
+impl Force {
+    /// The force `(fx, fy)` with its magnitude.
+    pub fn new(fx: f32, fy: f32) -> Self {
+        Force {
+            fx,
+            fy,
+            magnitude: fx.hypot(fy),
+        }
+    }
+
+    /// No force.
+    pub const ZERO: Force = Force {
+        fx: 0.0,
+        fy: 0.0,
+        magnitude: 0.0,
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn options(law: ForceLaw, d0: f32, dead: f32, max: f32) -> ForceOptions {
+        let mut o = ForceOptions {
+            law,
+            gain: 1.0,
+            influence: d0,
+            dead_zone: dead,
+            max,
+            combine: Combine::Nearest,
+        };
+        o.gain = o.gain_saturating_at(0.25 * d0);
+        o
+    }
+
+    fn law() -> impl Strategy<Value = ForceLaw> {
+        prop_oneof![Just(ForceLaw::Khatib), Just(ForceLaw::Ramp)]
+    }
+
+    proptest! {
+        #[test]
+        fn zero_beyond_influence(l in law(), d0 in 0.1f32..500.0, extra in 0.0f32..1000.0,
+                                 dead in 0.0f32..0.5, max in 0.1f32..10.0) {
+            let o = options(l, d0, dead, max);
+            prop_assert_eq!(o.magnitude(d0 + extra), 0.0);
+        }
+
+        #[test]
+        fn monotone_and_bounded(l in law(), d0 in 0.1f32..500.0, a in 0.0f32..1.2, b in 0.0f32..1.2,
+                                dead in 0.0f32..0.5, max in 0.1f32..10.0) {
+            let o = options(l, d0, dead, max);
+            let (near, far) = (a.min(b) * d0, a.max(b) * d0);
+            let (mn, mf) = (o.magnitude(near), o.magnitude(far));
+            prop_assert!(mn >= mf, "{} at {} < {} at {}", mn, near, mf, far);
+            prop_assert!((0.0..=max).contains(&mn) && (0.0..=max).contains(&mf));
+        }
+
+        #[test]
+        fn continuous(l in law(), d0 in 1.0f32..500.0, t in 0.001f32..1.5,
+                      dead in 0.0f32..0.5, max in 0.1f32..10.0) {
+            // Within a steepness bound: the largest slope below the cap is at d0 / 4 (the
+            // cap) for Khatib, k everywhere for the ramp; a step of 1e-4 · d0 changes the
+            // magnitude by at most that slope times the step.
+            let o = options(l, d0, dead, max);
+            let h = 1e-4 * d0;
+            let d = t * d0;
+            let slope = match l {
+                ForceLaw::Khatib => {
+                    let s = 0.25 * d0;
+                    o.gain * (3.0 / s.powi(4) - 2.0 / (d0 * s.powi(3)))
+                }
+                ForceLaw::Ramp => o.gain,
+            };
+            let jump = (o.magnitude(d) - o.magnitude(d + h)).abs();
+            prop_assert!(jump <= slope * h * 1.01 + 1e-5 * max, "jump {} at {}", jump, d);
+        }
+    }
+
+    #[test]
+    fn saturation_point_and_contact() {
+        for l in [ForceLaw::Khatib, ForceLaw::Ramp] {
+            let o = options(l, 80.0, 0.05, 2.0);
+            assert!((o.magnitude(20.0) - 2.0).abs() < 1e-4, "{l:?}");
+            assert!(o.magnitude(21.0) < 2.0);
+            assert_eq!(o.magnitude(0.0), 2.0);
+            assert_eq!(o.magnitude(-3.0), 2.0);
+            assert_eq!(o.magnitude(f32::NAN), 0.0);
+            assert!(o.magnitude(79.0) < 0.05);
+        }
+        // The Khatib formula itself, without cap or dead zone.
+        let o = ForceOptions {
+            law: ForceLaw::Khatib,
+            gain: 3.0,
+            influence: 10.0,
+            dead_zone: 0.0,
+            max: 1e9,
+            combine: Combine::Nearest,
+        };
+        assert!((o.magnitude(2.0) - 3.0 * (0.5 - 0.1) / 4.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_options_are_refused() {
+        let good = ForceOptions::default();
+        good.validate().unwrap();
+        for bad in [
+            ForceOptions { gain: 0.0, ..good },
+            ForceOptions {
+                influence: -1.0,
+                ..good
+            },
+            ForceOptions { max: 0.0, ..good },
+            ForceOptions {
+                dead_zone: -0.1,
+                ..good
+            },
+            ForceOptions {
+                gain: f32::NAN,
+                ..good
+            },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+}
