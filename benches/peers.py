@@ -253,5 +253,132 @@ def main():
         print(json.dumps(raw, indent=1))
 
 
+# ---------------------------------------------------------------------------------------------
+# `peers.py robot`: the exact distance transform against OpenCV and scipy (self-contained).
+# ---------------------------------------------------------------------------------------------
+
+ROBOT_DOC = """Times `wavegate bench robot` (exact EDT with feature transform, the whole obstacle step)
+against OpenCV's distanceTransform (DIST_L2 with DIST_MASK_PRECISE, and the 5x5 mask) and
+scipy.ndimage.distance_transform_edt (plain, and with return_indices, the feature transform
+ours always computes), all on the same obstacle mask, which wavegate writes with --save-mask.
+One thread (cv2.setNumThreads(1); scipy's EDT is single-threaded). Also prints how far each
+peer's distances are from scipy's exact ones (max abs error, px).
+
+Set-up: pip install opencv-python-headless scipy numpy; cargo build --release
+Run:    python3 benches/peers.py robot [--sizes 640x480,1920x1080] [--repeat 50] [--clock cpu]
+"""
+
+
+def robot_cases(mask):
+    """name -> (label, function): each computes the distance to the nearest obstacle pixel."""
+    from scipy import ndimage
+
+    edge = mask != 0
+    not_edge = ~edge
+    # OpenCV measures the distance of every nonzero pixel to the nearest zero pixel.
+    src = np.where(edge, 0, 255).astype(np.uint8)
+    return {
+        "cv-precise": ("OpenCV distanceTransform DIST_L2 + DIST_MASK_PRECISE",
+                       lambda: cv2.distanceTransform(src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)),
+        "cv-mask5": ("OpenCV distanceTransform DIST_L2, 5x5 mask (approximate)",
+                     lambda: cv2.distanceTransform(src, cv2.DIST_L2, 5)),
+        "scipy-edt": ("scipy distance_transform_edt", lambda: ndimage.distance_transform_edt(not_edge)),
+        "scipy-edt-indices": ("scipy distance_transform_edt, return_indices=True",
+                              lambda: ndimage.distance_transform_edt(not_edge, return_indices=True)),
+    }
+
+
+ROBOT_PAIRS = [
+    ("edt", "cv-precise"),
+    ("edt", "cv-mask5"),
+    ("edt", "scipy-edt"),
+    ("edt", "scipy-edt-indices"),
+]
+
+
+def robot_size(exe, size, repeat, warmup, tmp, clock):
+    png = os.path.join(tmp, f"mask-{size}.png")
+    cmd = [exe, "bench", "robot", "--size", size, "--repeat", str(repeat), "--json", "--save-mask", png,
+           "--clock", clock]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"peers.py: {' '.join(cmd)} failed: {proc.stderr.strip() or proc.stdout.strip()}")
+    ours = {row["name"]: row for row in json.loads(proc.stdout)}
+    mask = cv2.imread(png, cv2.IMREAD_GRAYSCALE)
+    if mask is None:
+        sys.exit(f"peers.py: cannot read {png}")
+    cases = robot_cases(mask)
+    peers = {name: (label, timed(fn, repeat, warmup, clock)) for name, (label, fn) in cases.items()}
+    exact = cases["scipy-edt"][1]()
+    errors = {name: float(np.abs(cases[name][1]().astype(np.float64) - exact).max())
+              for name in ("cv-precise", "cv-mask5")}
+    return ours, peers, errors, float((mask != 0).mean())
+
+
+def robot_markdown(size, ours, peers, errors, density):
+    lines = [
+        f"#### distance transform, {size} obstacle mask ({100 * density:.1f}% obstacle pixels), one thread "
+        "(median ms; min-max in brackets)",
+        "",
+        "| wavegate | ms | peer | ms | max error of peer (px) | ours / peer (median) | ours / peer (min) |",
+        "| --- | ---: | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for a, b in ROBOT_PAIRS:
+        if a not in ours or b not in peers:
+            continue
+        o = ours[a]
+        label, p = peers[b]
+        err = errors.get(b, 0.0)
+        lines.append(
+            f"| `{a}` | {fmt(o['median_ms'])} ({fmt(o['min_ms'])}-{fmt(o['max_ms'])}) "
+            f"| {label} | {fmt(p['median_ms'])} ({fmt(p['min_ms'])}-{fmt(p['max_ms'])}) | {err:.3f} "
+            f"| {o['median_ms'] / p['median_ms']:.2f} | {o['min_ms'] / p['min_ms']:.2f} |"
+        )
+    for name in ("obstacles", "obstacles-from-edges", "force"):
+        if name in ours:
+            o = ours[name]
+            lines.append(f"| `{name}` | {fmt(o['median_ms'])} ({fmt(o['min_ms'])}-{fmt(o['max_ms'])}) "
+                         "| (no peer) | | | | |")
+    return "\n".join(lines)
+
+
+def robot_main(argv):
+    ap = argparse.ArgumentParser(prog="peers.py robot", description=ROBOT_DOC,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--wavegate", default=os.path.join(ROOT, "target", "release", "wavegate"))
+    ap.add_argument("--sizes", default="640x480,1920x1080")
+    ap.add_argument("--repeat", type=int, default=50)
+    ap.add_argument("--warmup", type=int, default=5)
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
+    ap.add_argument("--json", action="store_true", help="also print all raw timings as JSON")
+    args = ap.parse_args(argv)
+    try:
+        import scipy
+    except ImportError as e:  # pragma: no cover - set-up problem
+        sys.exit(f"peers.py robot: {e}; run: pip install scipy")
+    if not os.path.exists(args.wavegate):
+        sys.exit(f"peers.py: {args.wavegate} not found; run cargo build --release first")
+    cv2.setNumThreads(1)
+    print(f"Machine: {cpu_model()}; {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; "
+          f"OpenCV {cv2.__version__}, scipy {scipy.__version__}, NumPy {np.__version__}; "
+          f"{args.repeat} timed runs per case; {'thread CPU time' if args.clock == 'cpu' else 'wall clock'}; "
+          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs.")
+    print()
+    raw = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in args.sizes.split(","):
+            ours, peers, errors, density = robot_size(args.wavegate, size.strip(), args.repeat, args.warmup,
+                                                      tmp, args.clock)
+            print(robot_markdown(size.strip(), ours, peers, errors, density))
+            print()
+            raw[size] = {"wavegate": ours, "peers": {k: v[1] | {"label": v[0]} for k, v in peers.items()},
+                         "max_error_px": errors}
+    if args.json:
+        print(json.dumps(raw, indent=1))
+
+
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 1 and sys.argv[1] == "robot":
+        robot_main(sys.argv[2:])
+    else:
+        main()

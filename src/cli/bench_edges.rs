@@ -134,7 +134,7 @@ impl Clock {
         }
     }
 
-    fn label(self) -> &'static str {
+    pub(super) fn label(self) -> &'static str {
         match self {
             Clock::Wall => "wall clock",
             Clock::Cpu => "thread CPU time",
@@ -267,7 +267,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
 }
 
 /// The bundled photograph, grey, resized to `size` with a bilinear filter.
-fn synthetic(size: Size) -> anyhow::Result<Plane<u8>> {
+pub(super) fn synthetic(size: Size) -> anyhow::Result<Plane<u8>> {
     let photo = decode_grey(BUNDLED_JPEG, Path::new(BUNDLED_NAME), &Limits::default())?;
     let resized = image::imageops::resize(
         &to_gray_image(&photo),
@@ -434,21 +434,32 @@ fn time_case(
     repeat: usize,
     clock: Clock,
 ) -> anyhow::Result<Timing> {
+    time_run(case.name, &mut case.run, warmup, repeat, clock)
+}
+
+/// Runs `run` `warmup` times untimed, then times `repeat` runs one by one with `clock`.
+pub(super) fn time_run(
+    name: &'static str,
+    run: &mut dyn FnMut() -> wavegate::Result<()>,
+    warmup: usize,
+    repeat: usize,
+    clock: Clock,
+) -> anyhow::Result<Timing> {
     for _ in 0..warmup {
-        (case.run)()?;
+        run()?;
     }
     let origin = Instant::now();
     let mut ms = Vec::with_capacity(repeat);
     for _ in 0..repeat {
         let start = clock.now(origin)?;
-        (case.run)()?;
+        run()?;
         ms.push((clock.now(origin)? - start) * 1e3);
     }
     let s = summarise(&mut ms);
     // A tenth of a microsecond is below the clock's noise; keep the JSON short.
     let round = |v: f64| (v * 1e4).round() / 1e4;
     Ok(Timing {
-        name: case.name,
+        name,
         median_ms: round(s.median),
         min_ms: round(s.min),
         max_ms: round(s.max),

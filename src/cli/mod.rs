@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench_edges;
+mod bench_robot;
 mod detect;
 mod edges;
 mod enroll;
@@ -13,6 +14,7 @@ mod eval_faces;
 mod gallery_cmd;
 mod identify;
 mod lines;
+mod obstacles;
 mod verify;
 mod wavelet;
 
@@ -49,6 +51,8 @@ pub enum Command {
     Edges(edges::Args),
     /// Write the wavelet decomposition of an image as the classic mosaic picture.
     Wavelet(wavelet::Args),
+    /// Robot clearance, distance matrix, polar scan and joystick force from the edges.
+    Obstacles(obstacles::Args),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -69,6 +73,8 @@ pub enum EvalCommand {
 pub enum BenchCommand {
     /// Time every edge detector and wavelet transform on one image.
     Edges(bench_edges::Args),
+    /// Time the distance transform, the obstacle step and the force (single thread).
+    Robot(bench_robot::Args),
 }
 
 /// Runs the parsed command; `Err` means exit code 2.
@@ -86,5 +92,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
+        Command::Bench(BenchCommand::Robot(a)) => bench_robot::run(a, json),
+        Command::Obstacles(a) => obstacles::run(a, json),
     }
 }

@@ -420,9 +420,12 @@ mod tests {
             Footprint::Polygon(vec![p(0.0, 0.0), p(1.0, 1.0), p(2.0, 2.0)]),
             Footprint::Polygon(vec![p(0.0, 0.0), p(0.0, 0.0), p(2.0, 2.0), p(0.0, 3.0)]),
             // A bow tie: edges cross.
-            Footprint::Polygon(vec![p(0.0, 0.0), p(10.0, 10.0), p(10.0, 0.0), p(0.0, 10.0)]),
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");
         }
+        // A bow tie with a nonzero area: refused because its edges cross.
+        let tie = Footprint::Polygon(vec![p(0.0, 0.0), p(30.0, 10.0), p(30.0, 0.0), p(0.0, 20.0)]);
+        let err = tie.validate().unwrap_err().to_string();
+        assert!(err.contains("simple polygon"), "{err}");
     }
 }

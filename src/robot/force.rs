@@ -108,7 +108,7 @@ impl ForceOptions {
                 })
             }
         };
-        positive("force gain", self.gain)?;
+        // The gain is often derived from the others: report their faults first.
         positive("influence distance", self.influence)?;
         positive("maximum force", self.max)?;
         if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
@@ -118,7 +118,7 @@ impl ForceOptions {
                 expected: "a finite number of at least 0",
             });
         }
-        Ok(())
+        positive("force gain", self.gain)
     }
 
     /// The magnitude at clearance `d` (see the module docs); 0 for NaN.

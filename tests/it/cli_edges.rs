@@ -18,7 +18,7 @@ fn bundled(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
+pub(crate) fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(BIN)
         .args(args)
         .env("RUST_BACKTRACE", "0")
@@ -26,14 +26,14 @@ fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
         .expect("the wavegate binary runs")
 }
 
-fn os(s: &(impl AsRef<std::ffi::OsStr> + ?Sized)) -> &std::ffi::OsStr {
+pub(crate) fn os(s: &(impl AsRef<std::ffi::OsStr> + ?Sized)) -> &std::ffi::OsStr {
     s.as_ref()
 }
 
 /// Asserts the error contract: exit 2, exactly one non-empty line on stderr that names
 /// `must_name` (and contains every `also` fragment), no panic, nothing on stdout.
 #[track_caller]
-fn assert_one_line_error(out: &Output, must_name: &str, also: &[&str]) {
+pub(crate) fn assert_one_line_error(out: &Output, must_name: &str, also: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
     assert!(!stderr.contains("panicked"), "panic: {stderr}");
