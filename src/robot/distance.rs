@@ -11,10 +11,9 @@
 //! Functions", 2012). First, per column, the nearest feature row above and below every pixel
 //! (two scans over the rows, so the inner loops run along contiguous rows); then, per row,
 //! the lower envelope of the parabolas `(x - q)² + g(q)²`, `g(q)` the column distance at column
-//! `q`, evaluated at every `x`. Every distance is computed in integers, so the result is exact
-//! (not rounded as OpenCV's mask-based approximations are); the breakpoints of the envelope
-//! are rationals with small denominators, held in `f64`, which separates distinct ones (so
-//! the envelope chosen at every integer `x` is the true one).
+//! `q`, evaluated at every `x`. Everything is computed in integers, the envelope's
+//! breakpoints included (as exact fractions compared by cross multiplication), so the result
+//! is exact, not rounded as OpenCV's mask-based approximations are.
 //!
 //! Ties (two feature pixels at the same distance) go to either of them; the distance is the
 //! same.
@@ -105,12 +104,8 @@ impl Default for DistanceField {
 pub struct DistanceWorkspace {
     /// Per pixel, the row of the nearest feature in its column ([`NONE_ROW`] when none).
     rows: Vec<i32>,
-    /// Columns of the parabolas of the lower envelope.
-    v: Vec<u32>,
-    /// Breakpoints of the lower envelope (`z[k]..z[k + 1]` is where parabola `v[k]` is lowest).
-    z: Vec<f64>,
-    /// Squared column distance per column of the current row.
-    f: Vec<i64>,
+    /// The lower envelope of the current row.
+    env: Vec<Parabola>,
 }
 
 impl DistanceWorkspace {
@@ -164,18 +159,14 @@ pub fn distance_transform_into(
     }
     ws.rows.resize(w * h, NONE_ROW);
     column_pass(mask, &mut ws.rows, w, h);
-    ws.v.resize(w, 0);
-    ws.z.resize(w + 1, 0.0);
-    ws.f.resize(w, 0);
+    ws.env.resize(w, Parabola::default());
     for y in 0..h {
         let rows = &ws.rows[y * w..(y + 1) * w];
         row_pass(
             y,
             w,
             rows,
-            &mut ws.v,
-            &mut ws.z,
-            &mut ws.f,
+            &mut ws.env,
             out.squared.row_mut(y),
             out.nearest.row_mut(y),
         );
@@ -212,68 +203,84 @@ fn column_pass(mask: &Plane<u8>, rows: &mut [i32], w: usize, h: usize) {
     }
 }
 
+/// One parabola of a row's lower envelope.
+#[derive(Clone, Copy, Debug, Default)]
+struct Parabola {
+    /// Its column.
+    q: i64,
+    /// `g(q)² + q²`: the parabola is `x² − 2qx + h`.
+    h: i64,
+    /// Where it starts being the lowest, as the fraction `zn / zd` (`zd > 0`).
+    zn: i64,
+    /// See `zn`.
+    zd: i64,
+    /// Row-major index of the column's nearest feature pixel.
+    feature: u32,
+}
+
 /// One row of the second pass: the lower envelope of the column parabolas, evaluated.
-#[allow(clippy::too_many_arguments)]
+///
+/// Breakpoints are kept as exact fractions and compared by cross multiplication in `i64`
+/// (numerators below 2^32, denominators below 2^17), so no division and no rounding is
+/// involved. Each parabola carries what the evaluation needs, so the hot loops touch one
+/// array.
 fn row_pass(
     y: usize,
     w: usize,
     rows: &[i32],
-    v: &mut [u32],
-    z: &mut [f64],
-    f: &mut [i64],
+    env: &mut [Parabola],
     squared: &mut [u32],
     nearest: &mut [u32],
 ) {
     let yi = y as i64;
+    let wu = w as u32;
     let mut k = 0usize; // parabolas in the envelope
-    for q in 0..w {
-        let r = rows[q];
+    for (q, &r) in rows.iter().enumerate().take(w) {
         if r == NONE_ROW {
             continue;
         }
         let g = yi - i64::from(r);
-        let fq = g * g;
-        f[q] = fq;
         let qi = q as i64;
-        let hq = fq + qi * qi;
-        loop {
-            if k == 0 {
-                v[0] = q as u32;
-                z[0] = f64::NEG_INFINITY;
-                k = 1;
+        let mut next = Parabola {
+            q: qi,
+            h: g * g + qi * qi,
+            zn: 0,
+            zd: 1,
+            feature: r as u32 * wu + q as u32,
+        };
+        // Pop the parabolas the new one hides: where it meets the last one is at or before
+        // where that one starts. The first parabola starts at −∞ and is never popped.
+        while k > 0 {
+            let last = env[k - 1];
+            next.zn = next.h - last.h;
+            next.zd = 2 * (qi - last.q);
+            if k > 1 && next.zn * last.zd <= last.zn * next.zd {
+                k -= 1;
+            } else {
                 break;
             }
-            let p = v[k - 1] as i64;
-            let hp = f[p as usize] + p * p;
-            // Where the parabolas of q and p meet.
-            let s = (hq - hp) as f64 / (2 * (qi - p)) as f64;
-            if s <= z[k - 1] {
-                k -= 1;
-                continue;
-            }
-            v[k] = q as u32;
-            z[k] = s;
-            k += 1;
-            break;
         }
+        env[k] = next;
+        k += 1;
     }
     if k == 0 {
         squared.fill(NO_DISTANCE);
         nearest.fill(NO_FEATURE);
         return;
     }
-    z[k] = f64::INFINITY;
+    let env = &env[..k];
     let mut j = 0usize;
-    for x in 0..w {
-        let xf = x as f64;
-        while z[j + 1] < xf {
+    let mut cur = env[0];
+    for (x, (s, n)) in squared.iter_mut().zip(nearest.iter_mut()).enumerate() {
+        let xi = x as i64;
+        // Parabola j + 1 takes over once x is past its start zn / zd.
+        while j + 1 < k && env[j + 1].zn < xi * env[j + 1].zd {
             j += 1;
+            cur = env[j];
         }
-        let p = v[j] as usize;
-        let dx = x as i64 - p as i64;
-        // At most 2 · (2^15)² = 2^31 < u32::MAX (sides are at most MAX_SIDE).
-        squared[x] = (dx * dx + f[p]) as u32;
-        nearest[x] = rows[p] as u32 * w as u32 + p as u32;
+        // (x − q)² + g² = x² − 2qx + h; at most 2 · (2^15)² = 2^31 < u32::MAX.
+        *s = (xi * xi - 2 * cur.q * xi + cur.h) as u32;
+        *n = cur.feature;
     }
 }
 
