@@ -64,7 +64,7 @@ pub enum CombineArg {
     {\"frame\", \"t\", \"fx\", \"fy\", \"magnitude\"} as one UDP datagram per frame.\n\n\
     -o writes the distance field as a colour map (red near, blue at d0 and beyond) with \
     obstacles in white, the footprint in magenta, the sector rays in green and the force as \
-    a red arrow (on the floor grid with --homography)."
+    a cyan arrow (on the floor grid with --homography)."
 )]
 pub struct Args {
     /// Input image (any PNG, JPEG, PGM/PPM, BMP, GIF or TIFF file).

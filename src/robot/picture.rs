@@ -4,7 +4,7 @@
 //! Colours: the distance from 0 (dark red: touching) through yellow and green to dark blue
 //! at `colour_range` and beyond (a "turbo"-like ramp); obstacle cells white; footprint
 //! magenta; one green ray per sector from the centre to the obstacle it sees; the force as a
-//! red arrow from the centre, its length proportional to the force (full scale = a quarter of
+//! cyan arrow (three pixels wide) from the centre, its length proportional to the force (full scale = a quarter of
 //! the picture's smaller side).
 
 use image::{Rgb, RgbImage};
@@ -22,7 +22,7 @@ pub const FOOTPRINT: Rgb<u8> = Rgb([255, 0, 255]);
 /// Sector ray colour.
 pub const RAY: Rgb<u8> = Rgb([40, 220, 60]);
 /// Force arrow colour.
-pub const ARROW: Rgb<u8> = Rgb([255, 30, 30]);
+pub const ARROW: Rgb<u8> = Rgb([0, 255, 255]);
 /// Obstacle colour.
 pub const OBSTACLE: Rgb<u8> = Rgb([255, 255, 255]);
 
@@ -122,8 +122,12 @@ pub fn draw_force_arrow(
     }
     let scale = length / max_force;
     let tip = (from.x + force.fx * scale, from.y + force.fy * scale);
-    draw_line_segment_mut(img, (from.x, from.y), tip, ARROW);
     let (ux, uy) = (force.fx / force.magnitude, force.fy / force.magnitude);
+    for o in [-1.0f32, 0.0, 1.0] {
+        // Three parallel strokes, offset across the arrow.
+        let (ox, oy) = (-uy * o, ux * o);
+        draw_line_segment_mut(img, (from.x + ox, from.y + oy), (tip.0 + ox, tip.1 + oy), ARROW);
+    }
     let head = (0.3 * force.magnitude * scale).clamp(3.0, 12.0);
     for side in [-1.0f32, 1.0] {
         let (px, py) = (-uy * side, ux * side);
