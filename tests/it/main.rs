@@ -5,6 +5,7 @@ mod checkpoint;
 mod classical;
 mod cli_edges;
 mod faces;
+mod robot;
 mod shared;
 mod subspace;
 mod wavelet;
