@@ -47,6 +47,14 @@ pub enum Error {
     /// A stored file (gallery, model, fixture) is damaged or inconsistent.
     #[error("{path}: {reason}")]
     Corrupt { path: PathBuf, reason: String },
+    /// A network socket could not be opened, bound or used (port in use, no route, ...).
+    #[error("{address}: {cause}")]
+    Socket {
+        /// The address concerned (`127.0.0.1:5000`).
+        address: String,
+        /// The operating system's error.
+        cause: std::io::Error,
+    },
     /// A numerical routine failed (for example a decomposition did not converge).
     #[error("numerical failure: {0}")]
     Numerical(String),

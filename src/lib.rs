@@ -15,6 +15,7 @@ pub mod matcher;
 pub mod plane;
 pub mod predict;
 pub mod subspace;
+pub mod teleop;
 pub mod wavelet;
 
 pub use error::{Error, Result};

@@ -1,0 +1,100 @@
+//! The teleoperation video link: RTP (RFC 3550) with the uncompressed-video payload
+//! (RFC 4175, `YCbCr-4:2:0` 8-bit, neutral chroma) over UDP, so that standard tools such
+//! as GStreamer's `rtpvrawpay` / `rtpvrawdepay` interoperate.
+//!
+//! - [`rtp`] and [`rfc4175`]: packets, written and parsed from untrusted bytes;
+//! - [`sender`]: paces frames in real time;
+//! - [`relay`]: a lossy network (seeded Gilbert–Elliott loss, delay, jitter);
+//! - [`jitter`] and [`conceal`]: the jitter buffer and the concealing viewer;
+//! - [`receiver`]: the socket-side receiver yielding one shown frame per deadline, marked
+//!   real, concealed (with how many lines) or predicted.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::Duration;
+
+use crate::{Error, Result};
+
+pub mod conceal;
+pub mod jitter;
+pub mod receiver;
+pub mod relay;
+pub mod rfc4175;
+pub mod rtp;
+pub mod sender;
+
+pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
+pub use jitter::{FrameKind, JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
+pub use receiver::{Receiver, ReceiverOptions, Shown};
+pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};
+pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions};
+pub use sender::{SendSummary, SenderOptions, send};
+
+/// Socket receive buffer asked for: a few CIF frames, so bursts are not lost in the kernel.
+const RECV_BUFFER_BYTES: i32 = 8 << 20;
+
+/// Binds a UDP socket with a large receive buffer; a taken port is an [`Error::Socket`].
+pub fn bind_udp(address: SocketAddr) -> Result<UdpSocket> {
+    let socket = UdpSocket::bind(address).map_err(|cause| Error::Socket {
+        address: address.to_string(),
+        cause,
+    })?;
+    enlarge_receive_buffer(&socket);
+    Ok(socket)
+}
+
+#[cfg(unix)]
+fn enlarge_receive_buffer(socket: &UdpSocket) {
+    use std::os::fd::AsRawFd;
+    let size = RECV_BUFFER_BYTES;
+    // SAFETY: setsockopt reads `size_of::<i32>()` bytes from a valid i32 on our stack and
+    // the descriptor belongs to `socket`, alive for the call. Failure only leaves the
+    // system's default buffer, so its result is ignored.
+    unsafe {
+        libc::setsockopt(
+            socket.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_RCVBUF,
+            (&size as *const i32).cast(),
+            std::mem::size_of::<i32>() as libc::socklen_t,
+        );
+    }
+}
+
+#[cfg(not(unix))]
+fn enlarge_receive_buffer(_socket: &UdpSocket) {}
+
+/// Receives one datagram within `timeout` (`None` when none came); other errors are
+/// [`Error::Socket`].
+pub(crate) fn recv_timeout(
+    socket: &UdpSocket,
+    buf: &mut [u8],
+    timeout: Duration,
+) -> Result<Option<usize>> {
+    let socket_error = |cause| Error::Socket {
+        address: socket
+            .local_addr()
+            .map_or_else(|_| "socket".to_string(), |a| a.to_string()),
+        cause,
+    };
+    // A zero timeout means "block forever" to the OS: wait at least a microsecond.
+    let timeout = timeout.max(Duration::from_micros(1));
+    socket
+        .set_read_timeout(Some(timeout))
+        .map_err(socket_error)?;
+    match socket.recv(buf) {
+        Ok(len) => Ok(Some(len)),
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock
+                    | std::io::ErrorKind::TimedOut
+                    | std::io::ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(None)
+        }
+        // A previous send to a closed port (ICMP unreachable) shows up on Linux here.
+        Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(None),
+        Err(e) => Err(socket_error(e)),
+    }
+}

@@ -1,0 +1,112 @@
+//! The network receiver: a UDP socket feeding a [`JitterBuffer`], yielding one shown frame
+//! per deadline (the live source of the HRI loop and of `wavegate teleop view`).
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use crate::predict::Predictor;
+use crate::teleop::jitter::{JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
+use crate::{Error, Result};
+
+/// Receive buffer for one datagram: a packet filling it is longer than any we accept.
+pub const MAX_PACKET: usize = 9000;
+
+/// Settings of a [`Receiver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReceiverOptions {
+    /// The jitter buffer's settings.
+    pub jitter: JitterOptions,
+    /// The stream ends after this long without any packet.
+    pub idle: Duration,
+}
+
+impl Default for ReceiverOptions {
+    /// The jitter buffer's defaults and 2 s idle.
+    fn default() -> Self {
+        ReceiverOptions {
+            jitter: JitterOptions::default(),
+            idle: Duration::from_secs(2),
+        }
+    }
+}
+
+/// A frame shown by the receiver, with whether it was shown by its deadline.
+#[derive(Debug)]
+pub struct Shown<'a> {
+    /// The frame and how it was made.
+    pub shown: ShownFrame<'a>,
+    /// True when it was ready no later than its deadline.
+    pub on_time: bool,
+}
+
+/// Receives an RTP/RFC 4175 stream on UDP and shows one frame per deadline.
+pub struct Receiver<P: Predictor> {
+    socket: UdpSocket,
+    buffer: JitterBuffer<P>,
+    options: ReceiverOptions,
+    datagram: Vec<u8>,
+    started: Instant,
+}
+
+impl<P: Predictor> Receiver<P> {
+    /// Binds `listen` (errors when the port is in use) and conceals with `predictor`.
+    pub fn bind(listen: SocketAddr, options: ReceiverOptions, predictor: P) -> Result<Self> {
+        let buffer = JitterBuffer::new(options.jitter, predictor)?;
+        let socket = crate::teleop::bind_udp(listen)?;
+        Ok(Receiver {
+            socket,
+            buffer,
+            options,
+            datagram: vec![0; MAX_PACKET],
+            started: Instant::now(),
+        })
+    }
+
+    /// The address the receiver listens on (useful after binding port 0).
+    pub fn local_addr(&self) -> Result<SocketAddr> {
+        self.socket.local_addr().map_err(|cause| Error::Socket {
+            address: "receiver socket".into(),
+            cause,
+        })
+    }
+
+    /// Packet counters so far.
+    pub fn counts(&self) -> PacketCounts {
+        self.buffer.counts()
+    }
+
+    /// Waits for the next slot's deadline, taking packets meanwhile, and shows it; `None`
+    /// when no packet has come for the idle time (the stream ended).
+    pub fn next_frame(&mut self) -> Result<Option<Shown<'_>>> {
+        loop {
+            let now = Instant::now();
+            let quiet_since = self.buffer.last_packet().unwrap_or(self.started);
+            let idle_end = quiet_since + self.options.idle;
+            if now >= idle_end {
+                return Ok(None);
+            }
+            let wake = self.buffer.next_wake();
+            if wake.is_some_and(|w| now >= w) {
+                break;
+            }
+            let until = wake.map_or(idle_end, |w| w.min(idle_end));
+            let timeout = until.saturating_duration_since(now);
+            if let Some(len) =
+                crate::teleop::recv_timeout(&self.socket, &mut self.datagram, timeout)?
+            {
+                let bytes = &self.datagram[..len];
+                if len == self.datagram.len() {
+                    // Possibly truncated: refuse it like any other bad packet.
+                    let _ = self.buffer.push(&[], Instant::now());
+                } else {
+                    let _ = self.buffer.push(bytes, Instant::now());
+                }
+            }
+        }
+        let shown = self.buffer.show()?;
+        Ok(shown.map(|shown| {
+            let on_time = Instant::now() <= shown.due;
+            Shown { shown, on_time }
+        }))
+    }
+}
