@@ -196,6 +196,61 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
         })
 }
 
+/// Reads a sequence of frames: the PNG and PGM files of `dir` in name order, each converted
+/// to grey. Errors naming the file when one cannot be read or differs in size from the
+/// first, and when there are fewer than `min_frames`.
+pub fn read_grey_sequence(
+    dir: impl AsRef<Path>,
+    limits: &Limits,
+    min_frames: usize,
+) -> Result<Vec<Plane<u8>>> {
+    let dir = dir.as_ref();
+    let mut paths = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let frame_like = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("pgm"));
+        if frame_like && path.is_file() {
+            paths.push(path);
+        }
+    }
+    paths.sort();
+    if paths.len() < min_frames {
+        return Err(Error::Parameter {
+            name: "frames",
+            value: format!("{} PNG/PGM files in {}", paths.len(), dir.display()),
+            expected: if min_frames <= 1 {
+                "at least one frame"
+            } else {
+                "at least two frames"
+            },
+        });
+    }
+    let mut frames: Vec<Plane<u8>> = Vec::with_capacity(paths.len());
+    for path in &paths {
+        let frame = read_grey(path, limits)?;
+        if let Some(first) = frames.first()
+            && first.dims() != frame.dims()
+        {
+            return Err(Error::Corrupt {
+                path: path.clone(),
+                reason: format!(
+                    "frame is {}x{}, but the sequence's first frame ({}) is {}x{}",
+                    frame.width(),
+                    frame.height(),
+                    paths[0].display(),
+                    first.width(),
+                    first.height()
+                ),
+            });
+        }
+        frames.push(frame);
+    }
+    Ok(frames)
+}
+
 /// Converts a grey plane to an `image` buffer (for drawing with imageproc).
 pub fn to_gray_image(plane: &Plane<u8>) -> image::GrayImage {
     // The buffer length is width * height by Plane's invariant, so from_raw cannot fail.

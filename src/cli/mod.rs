@@ -13,6 +13,7 @@ mod eval_faces;
 mod gallery_cmd;
 mod identify;
 mod lines;
+mod teleop;
 mod verify;
 mod wavelet;
 
@@ -49,6 +50,9 @@ pub enum Command {
     Edges(edges::Args),
     /// Write the wavelet decomposition of an image as the classic mosaic picture.
     Wavelet(wavelet::Args),
+    /// The teleoperation video link: send, relay (lossy) and view (concealing) RTP video.
+    #[command(subcommand)]
+    Teleop(teleop::Command),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -83,6 +87,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Lines(a) => lines::run(a, json),
         Command::Edges(a) => edges::run(a, json),
         Command::Wavelet(a) => wavelet::run(a, json),
+        Command::Teleop(c) => teleop::run(c, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),

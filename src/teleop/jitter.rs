@@ -43,12 +43,12 @@ pub struct JitterOptions {
 }
 
 impl Default for JitterOptions {
-    /// Deadline 100 ms, guard 5 ms, payload type 96, learned size and period, 16 frames
+    /// Deadline 100 ms, guard 10 ms, payload type 96, learned size and period, 16 frames
     /// ahead, 4 kept.
     fn default() -> Self {
         JitterOptions {
             deadline: Duration::from_millis(100),
-            guard: Duration::from_millis(5),
+            guard: Duration::from_millis(10),
             payload_type: 96,
             geometry: None,
             frame_period: None,
@@ -358,8 +358,14 @@ impl<P: Predictor> JitterBuffer<P> {
         match self.last_shown {
             None => first_pending,
             Some(last) => {
-                let expected = last + i64::from(self.period());
-                Some(first_pending.map_or(expected, |p| p.min(expected)))
+                // A frame whose timestamp is within half a period of the expected one is
+                // that slot's frame (senders round their timestamps).
+                let period = i64::from(self.period());
+                let expected = last + period;
+                Some(match first_pending {
+                    Some(p) if p <= expected + period / 2 => p,
+                    _ => expected,
+                })
             }
         }
     }

@@ -21,6 +21,7 @@ pub mod relay;
 pub mod rfc4175;
 pub mod rtp;
 pub mod sender;
+pub mod view;
 
 pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
 pub use jitter::{FrameKind, JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
@@ -28,6 +29,7 @@ pub use receiver::{Receiver, ReceiverOptions, Shown};
 pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};
 pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions};
 pub use sender::{SendSummary, SenderOptions, send};
+pub use view::{ViewStats, ViewSummary};
 
 /// Socket receive buffer asked for: a few CIF frames, so bursts are not lost in the kernel.
 const RECV_BUFFER_BYTES: i32 = 8 << 20;
@@ -62,6 +64,19 @@ fn enlarge_receive_buffer(socket: &UdpSocket) {
 
 #[cfg(not(unix))]
 fn enlarge_receive_buffer(_socket: &UdpSocket) {}
+
+/// Sends one datagram; a refused destination (nobody listening yet, or any more: the ICMP
+/// of an earlier datagram) is not an error for a UDP stream, and is reported as `false`.
+pub(crate) fn send_datagram(socket: &UdpSocket, bytes: &[u8], to: SocketAddr) -> Result<bool> {
+    match socket.send_to(bytes, to) {
+        Ok(_) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(false),
+        Err(cause) => Err(Error::Socket {
+            address: to.to_string(),
+            cause,
+        }),
+    }
+}
 
 /// Receives one datagram within `timeout` (`None` when none came); other errors are
 /// [`Error::Socket`].

@@ -46,7 +46,13 @@ pub struct Receiver<P: Predictor> {
     options: ReceiverOptions,
     datagram: Vec<u8>,
     started: Instant,
+    /// How long after the planned wake-up the last frames were ready (scheduling delay of
+    /// a loaded machine plus the concealment step), newest last.
+    overruns: std::collections::VecDeque<Duration>,
 }
+
+/// Frames over which the wake-up overrun is remembered.
+const OVERRUN_WINDOW: usize = 64;
 
 impl<P: Predictor> Receiver<P> {
     /// Binds `listen` (errors when the port is in use) and conceals with `predictor`.
@@ -59,6 +65,7 @@ impl<P: Predictor> Receiver<P> {
             options,
             datagram: vec![0; MAX_PACKET],
             started: Instant::now(),
+            overruns: std::collections::VecDeque::with_capacity(OVERRUN_WINDOW),
         })
     }
 
@@ -75,9 +82,23 @@ impl<P: Predictor> Receiver<P> {
         self.buffer.counts()
     }
 
+    /// The margin before a deadline at which the receiver stops waiting: the configured
+    /// guard, or twice the worst recent overrun (time from the planned wake-up to the frame
+    /// being ready) when that is larger, at most half the deadline.
+    fn guard(&self) -> Duration {
+        let worst = self.overruns.iter().max().copied().unwrap_or_default();
+        let adaptive = worst * 2;
+        let cap = self.options.jitter.deadline / 2;
+        self.options.jitter.guard.max(adaptive).min(cap)
+    }
+
     /// Waits for the next slot's deadline, taking packets meanwhile, and shows it; `None`
     /// when no packet has come for the idle time (the stream ended).
+    ///
+    /// It stops waiting a guard before the deadline (see the module) so that the frame is
+    /// ready by it even on a loaded machine.
     pub fn next_frame(&mut self) -> Result<Option<Shown<'_>>> {
+        let mut planned;
         loop {
             let now = Instant::now();
             let quiet_since = self.buffer.last_packet().unwrap_or(self.started);
@@ -85,7 +106,12 @@ impl<P: Predictor> Receiver<P> {
             if now >= idle_end {
                 return Ok(None);
             }
-            let wake = self.buffer.next_wake();
+            let guard = self.guard();
+            let wake = self
+                .buffer
+                .next_due()
+                .map(|due| due.checked_sub(guard).unwrap_or(due));
+            planned = wake;
             if wake.is_some_and(|w| now >= w) {
                 break;
             }
@@ -105,7 +131,15 @@ impl<P: Predictor> Receiver<P> {
         }
         let shown = self.buffer.show()?;
         Ok(shown.map(|shown| {
-            let on_time = Instant::now() <= shown.due;
+            let ready = Instant::now();
+            let on_time = ready <= shown.due;
+            if let Some(planned) = planned {
+                if self.overruns.len() == OVERRUN_WINDOW {
+                    self.overruns.pop_front();
+                }
+                self.overruns
+                    .push_back(ready.saturating_duration_since(planned));
+            }
             Shown { shown, on_time }
         }))
     }

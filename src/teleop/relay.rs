@@ -185,10 +185,6 @@ impl Relay {
         let mut rng = SplitMix64::new(self.options.loss.seed ^ 0x6a09_e667_f3bc_c908);
         let mut last = Instant::now();
         let mut done = false;
-        let send_error = |cause| Error::Socket {
-            address: self.to.to_string(),
-            cause,
-        };
         loop {
             let now = Instant::now();
             while let Some(Reverse((at, _, _))) = queue.peek() {
@@ -196,7 +192,7 @@ impl Relay {
                     break;
                 }
                 if let Some(Reverse((_, _, bytes))) = queue.pop() {
-                    self.socket.send_to(&bytes, self.to).map_err(send_error)?;
+                    crate::teleop::send_datagram(&self.socket, &bytes, self.to)?;
                     summary.forwarded += 1;
                 }
             }

@@ -113,10 +113,6 @@ pub fn send(
             first_sequence: options.first_sequence,
         },
     )?;
-    let socket_error = |cause| Error::Socket {
-        address: to.to_string(),
-        cause,
-    };
     let period = Duration::from_secs_f64(1.0 / options.fps);
     let mut batch = PacketBatch::new();
     let mut summary = SendSummary::default();
@@ -132,7 +128,7 @@ pub fn send(
         let ts = frame_timestamp(options.first_timestamp, k, options.fps);
         packetizer.packetize_into(&frames[k % frames.len()], ts, &mut batch)?;
         for packet in batch.iter() {
-            socket.send_to(packet, to).map_err(socket_error)?;
+            crate::teleop::send_datagram(socket, packet, to)?;
             summary.packets += 1;
             summary.bytes += packet.len() as u64;
         }

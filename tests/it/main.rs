@@ -6,4 +6,5 @@ mod classical;
 mod cli_edges;
 mod faces;
 mod subspace;
+mod teleop;
 mod wavelet;

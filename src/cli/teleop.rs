@@ -1,0 +1,355 @@
+//! `wavegate teleop send|relay|view`: the teleoperation video link over real UDP (RTP with
+//! the RFC 4175 uncompressed payload), a lossy relay, and the concealing viewer.
+
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
+use wavegate::predict::{Predictor, Repeat};
+use wavegate::teleop::{
+    ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
+    ReceiverOptions, Relay, RelayOptions, SenderOptions, ViewStats, bind_udp, send,
+};
+
+/// The three ends of the link.
+#[derive(Debug, clap::Subcommand)]
+pub enum Command {
+    /// Send a directory of frames as an RTP/RFC 4175 stream, paced in real time.
+    Send(SendArgs),
+    /// Forward a stream through a lossy, delaying network (seeded, reproducible).
+    Relay(RelayArgs),
+    /// Receive a stream, show one frame per deadline, conceal what is missing.
+    View(ViewArgs),
+}
+
+/// Arguments of `wavegate teleop send`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Frames are the PNG and PGM files of --dir in name order, all one \
+    size with even width and height. They travel as YCbCr-4:2:0 8-bit with neutral chroma, \
+    scan lines packed into packets of at most 1400 bytes, 90 kHz timestamps, marker bit on \
+    the last packet of a frame, payload type 96: GStreamer receives them with \
+    udpsrc caps=\"application/x-rtp,media=video,clock-rate=90000,encoding-name=RAW,\
+    sampling=YCbCr-4:2:0,depth=(string)8,width=(string)W,height=(string)H,payload=96\" ! \
+    rtpvrawdepay."
+)]
+pub struct SendArgs {
+    /// Directory of frames (PNG or PGM, name order).
+    #[arg(long, value_name = "FRAMES")]
+    pub dir: PathBuf,
+    /// Destination, for example 127.0.0.1:5004.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub to: SocketAddr,
+    /// Frames per second (pace and timestamp step).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Frames to send (the sequence repeats when shorter); default: each frame once.
+    #[arg(long, value_name = "N")]
+    pub count: Option<usize>,
+    /// Send even and odd line pairs in separate packets, so that a lost packet leaves lines
+    /// whose neighbours arrived.
+    #[arg(long)]
+    pub interleave: bool,
+    /// Largest RTP packet in bytes (header included).
+    #[arg(long, default_value_t = 1400)]
+    pub mtu: usize,
+}
+
+/// Arguments of `wavegate teleop relay`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Loss follows a two-state Gilbert-Elliott chain with mean burst \
+    length --burst packets (independent Bernoulli losses when --burst is 1); the same \
+    --seed gives the same losses for the same packets. Each packet is delayed by --delay \
+    plus a uniform draw in [-jitter, +jitter] ms, so packets may be reordered. The relay \
+    runs until interrupted, or until --idle ms pass without a packet."
+)]
+pub struct RelayArgs {
+    /// Address to listen on.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub listen: SocketAddr,
+    /// Address to forward to.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub to: SocketAddr,
+    /// Long-run packet loss, as a fraction (0.1) or a percentage (10%).
+    #[arg(long, value_name = "P", value_parser = parse_loss)]
+    pub loss: f64,
+    /// Mean length of a loss burst in packets.
+    #[arg(long, value_name = "L", default_value_t = 1.0)]
+    pub burst: f64,
+    /// One-way delay in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 0.0)]
+    pub delay: f64,
+    /// Delay jitter in milliseconds (uniform, ±).
+    #[arg(long, value_name = "MS", default_value_t = 0.0)]
+    pub jitter: f64,
+    /// Seed of the loss and jitter draws.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+    /// Stop after this many milliseconds without a packet.
+    #[arg(long, value_name = "MS")]
+    pub idle: Option<u64>,
+}
+
+/// Predictors the viewer conceals with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConcealArg {
+    /// The previous shown frame.
+    Repeat,
+}
+
+/// Where lost lines come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FillArg {
+    /// Per run of lost pixels, the better of the prediction and interpolation between the
+    /// received lines above and below (judged on those lines).
+    Best,
+    /// Always the prediction (with --conceal repeat: what a plain decoder shows).
+    Temporal,
+    /// Always interpolation between received neighbours.
+    Spatial,
+}
+
+/// Arguments of `wavegate teleop view`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Playout: the first packet fixes the clock; the frame with RTP \
+    timestamp ts is due --deadline ms after its nominal arrival (first arrival + \
+    (ts - ts0) / 90 kHz). At each deadline the viewer shows what arrived: complete frames \
+    as they are, missing lines filled (see --fill), a frame of which nothing arrived as the \
+    prediction from the frames shown before it. A packet that comes after its frame was \
+    shown overwrites its lines in the kept history, so the next prediction starts from the \
+    truth. The frame size is learned from the first complete frame unless --size is given.\n\n\
+    --truth compares shown frame k with the k-th true frame (name order), assuming the \
+    first frame shown is the first one sent. PSNR of a frame identical to the truth counts \
+    as 100 dB."
+)]
+pub struct ViewArgs {
+    /// Address to listen on.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub listen: SocketAddr,
+    /// Playout delay in milliseconds after a frame's nominal arrival.
+    #[arg(long, value_name = "MS")]
+    pub deadline: u64,
+    /// Predictor for lost lines and frames.
+    #[arg(long, value_enum, default_value_t = ConcealArg::Repeat)]
+    pub conceal: ConcealArg,
+    /// Where lost lines come from.
+    #[arg(long, value_enum, default_value_t = FillArg::Best)]
+    pub fill: FillArg,
+    /// Write every shown frame as OUT/frame_NNNNN.png.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Directory of the true frames (PNG or PGM) to measure the shown ones against.
+    #[arg(long, value_name = "DIR")]
+    pub truth: Option<PathBuf>,
+    /// Stop after this many shown frames.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u64>,
+    /// Stop when no packet has come for this many milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 2000)]
+    pub idle: u64,
+    /// Frame size, WIDTHxHEIGHT (default: learned from the stream).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<Geometry>,
+}
+
+fn parse_loss(text: &str) -> Result<f64, String> {
+    let (number, scale) = match text.strip_suffix('%') {
+        Some(n) => (n, 0.01),
+        None => (text, 1.0),
+    };
+    let value: f64 = number.trim().parse().map_err(|_| {
+        format!("expected a fraction like 0.1 or a percentage like 10%, got {text:?}")
+    })?;
+    let value = value * scale;
+    if !(0.0..1.0).contains(&value) {
+        return Err(format!(
+            "loss must be in [0, 1) (or [0%, 100%)), got {text:?}"
+        ));
+    }
+    Ok(value)
+}
+
+fn parse_size(text: &str) -> Result<Geometry, String> {
+    let bad = || format!("expected WIDTHxHEIGHT with even sides, like 352x288, got {text:?}");
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+    Geometry::new(w, h).map_err(|e| e.to_string())
+}
+
+fn millis(ms: f64, flag: &str) -> anyhow::Result<Duration> {
+    if !(ms.is_finite() && (0.0..=60_000.0).contains(&ms)) {
+        bail!("{flag} {ms}: expected milliseconds from 0 to 60000");
+    }
+    Ok(Duration::from_secs_f64(ms / 1e3))
+}
+
+/// Prints one JSON object or one text line; a closed stdout pipe is not an error.
+fn emit(json: bool, value: &impl serde::Serialize, text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    let written = if json {
+        writeln!(out, "{}", serde_json::to_string(value)?)
+    } else {
+        writeln!(out, "{text}")
+    };
+    match written {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
+/// Runs `wavegate teleop ...`.
+pub fn run(command: Command, json: bool) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Send(a) => run_send(a, json),
+        Command::Relay(a) => run_relay(a, json),
+        Command::View(a) => match a.conceal {
+            ConcealArg::Repeat => run_view(&a, json, Repeat),
+        },
+    }
+}
+
+fn run_send(args: SendArgs, json: bool) -> anyhow::Result<ExitCode> {
+    let frames = read_grey_sequence(&args.dir, &Limits::default(), 1)?;
+    let local: SocketAddr = if args.to.is_ipv4() {
+        "0.0.0.0:0"
+    } else {
+        "[::]:0"
+    }
+    .parse()
+    .context("wildcard address")?;
+    let socket = bind_udp(local)?;
+    let options = SenderOptions {
+        fps: args.fps,
+        order: if args.interleave {
+            LineOrder::Interleaved
+        } else {
+            LineOrder::Progressive
+        },
+        mtu: args.mtu,
+        ..SenderOptions::new(args.count.unwrap_or(frames.len()))
+    };
+    let summary = send(&socket, args.to, &frames, &options)?;
+    let text = format!(
+        "sent {} frames in {} packets ({} bytes) to {} in {:.2} s; {} frames started late",
+        summary.frames,
+        summary.packets,
+        summary.bytes,
+        args.to,
+        summary.seconds,
+        summary.late_frames
+    );
+    emit(json, &summary, &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_relay(args: RelayArgs, json: bool) -> anyhow::Result<ExitCode> {
+    let options = RelayOptions {
+        loss: LossOptions {
+            loss: args.loss,
+            burst: args.burst,
+            seed: args.seed,
+        },
+        delay: millis(args.delay, "--delay")?,
+        jitter: millis(args.jitter, "--jitter")?,
+        idle: args.idle.map(Duration::from_millis),
+        max_packets: None,
+    };
+    let mut relay = Relay::bind(args.listen, args.to, options)?;
+    let summary = relay.run()?;
+    let text = format!(
+        "relayed {} of {} packets ({} lost, {} over the queue)",
+        summary.forwarded, summary.received, summary.lost, summary.overflow
+    );
+    emit(json, &summary, &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::Result<ExitCode> {
+    let truth = match &args.truth {
+        Some(dir) => Some(read_grey_sequence(dir, &Limits::default(), 1)?),
+        None => None,
+    };
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
+    }
+    if args.deadline > 60_000 {
+        bail!(
+            "--deadline {}: expected milliseconds from 0 to 60000",
+            args.deadline
+        );
+    }
+    let options = ReceiverOptions {
+        jitter: JitterOptions {
+            deadline: Duration::from_millis(args.deadline),
+            geometry: args.size,
+            conceal: ConcealOptions {
+                fill: match args.fill {
+                    FillArg::Best => Fill::Best,
+                    FillArg::Temporal => Fill::Temporal,
+                    FillArg::Spatial => Fill::Spatial,
+                },
+                ..Default::default()
+            },
+            history: predictor.history_len().max(1),
+            ..Default::default()
+        },
+        idle: Duration::from_millis(args.idle),
+    };
+    let mut receiver = Receiver::bind(args.listen, options, predictor)?;
+    let mut stats = ViewStats::new();
+    while args.frames.is_none_or(|n| stats.frames() < n) {
+        let Some(shown) = receiver.next_frame()? else {
+            break;
+        };
+        let index = shown.shown.index as usize;
+        let true_frame = truth.as_ref().and_then(|t| t.get(index));
+        stats.record(&shown, true_frame);
+        if let Some(out) = &args.out {
+            write_png_grey(out.join(format!("frame_{index:05}.png")), shown.shown.frame)?;
+        }
+    }
+    let summary = stats.summary(receiver.counts(), truth.is_some());
+    let psnr = summary
+        .psnr_mean
+        .map_or(String::new(), |p| format!(", mean PSNR {p:.2} dB"));
+    let text = format!(
+        "showed {} frames ({} on time): {} concealed ({} lines), {} predicted; packets {} \
+         received, {} late, {} dropped; step {:.2} ms median{psnr}",
+        summary.frames,
+        summary.on_time,
+        summary.frames_concealed,
+        summary.lines_concealed,
+        summary.frames_predicted,
+        summary.packets.received,
+        summary.packets.late,
+        summary.packets.dropped,
+        summary.step_ms.median,
+    );
+    emit(json, &summary, &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loss_and_size_parse_or_say_what_they_expect() {
+        assert_eq!(parse_loss("0.1"), Ok(0.1));
+        assert!((parse_loss("20%").unwrap() - 0.2).abs() < 1e-12);
+        assert!(parse_loss("1").is_err());
+        assert!(parse_loss("ten").unwrap_err().contains("fraction"));
+        assert_eq!(
+            parse_size("352x288").unwrap(),
+            Geometry::new(352, 288).unwrap()
+        );
+        assert!(parse_size("351x288").is_err());
+        assert!(parse_size("352").is_err());
+    }
+}
