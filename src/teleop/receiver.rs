@@ -51,6 +51,10 @@ pub struct Receiver<P: Predictor> {
     overruns: std::collections::VecDeque<Duration>,
 }
 
+/// Frames shown with a cautious guard (a quarter of the deadline, doubled) before the
+/// measured overruns take over.
+const WARM_UP_FRAMES: usize = 8;
+
 /// Frames over which the wake-up overrun is remembered.
 const OVERRUN_WINDOW: usize = 64;
 
@@ -84,9 +88,15 @@ impl<P: Predictor> Receiver<P> {
 
     /// The margin before a deadline at which the receiver stops waiting: the configured
     /// guard, or twice the worst recent overrun (time from the planned wake-up to the frame
-    /// being ready) when that is larger, at most half the deadline.
+    /// being ready) when that is larger (a quarter of the deadline for the first frames),
+    /// at most half the deadline.
     fn guard(&self) -> Duration {
-        let worst = self.overruns.iter().max().copied().unwrap_or_default();
+        // Until a few frames have shown how late this machine wakes, be cautious.
+        let worst = if self.overruns.len() < WARM_UP_FRAMES {
+            self.options.jitter.deadline / 4
+        } else {
+            self.overruns.iter().max().copied().unwrap_or_default()
+        };
         let adaptive = worst * 2;
         let cap = self.options.jitter.deadline / 2;
         self.options.jitter.guard.max(adaptive).min(cap)
