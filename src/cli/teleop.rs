@@ -123,7 +123,9 @@ pub enum FillArg {
     as they are, missing lines filled (see --fill), a frame of which nothing arrived as the \
     prediction from the frames shown before it. A packet that comes after its frame was \
     shown overwrites its lines in the kept history, so the next prediction starts from the \
-    truth. The frame size is learned from the first complete frame unless --size is given.\n\n\
+    truth. After 10 frames predicted in a row the viewer waits for the link instead of \
+    extrapolating further, and resumes at the first frame that comes. The frame size is \
+    learned from the first complete frame unless --size is given.\n\n\
     --truth compares shown frame k with the k-th true frame (name order), assuming the \
     first frame shown is the first one sent. PSNR of a frame identical to the truth counts \
     as 100 dB."

@@ -40,11 +40,14 @@ pub struct JitterOptions {
     pub history: usize,
     /// How lost lines are filled.
     pub conceal: ConcealOptions,
+    /// Most whole frames predicted in a row while nothing arrives; then the buffer waits
+    /// for the link to come back instead of extrapolating further (at least 1).
+    pub max_predicted_run: usize,
 }
 
 impl Default for JitterOptions {
     /// Deadline 100 ms, guard 10 ms, payload type 96, learned size and period, 16 frames
-    /// ahead, 4 kept.
+    /// ahead, 4 kept, at most 10 frames predicted in a row.
     fn default() -> Self {
         JitterOptions {
             deadline: Duration::from_millis(100),
@@ -55,6 +58,7 @@ impl Default for JitterOptions {
             max_pending: 16,
             history: 4,
             conceal: ConcealOptions::default(),
+            max_predicted_run: 10,
         }
     }
 }
@@ -141,15 +145,19 @@ pub struct JitterBuffer<P: Predictor> {
     counts: PacketCounts,
     slots: u64,
     last_packet: Option<Instant>,
+    predicted_run: usize,
 }
 
 impl<P: Predictor> JitterBuffer<P> {
     /// A buffer that conceals with `predictor`; errors on an unusable option.
     pub fn new(options: JitterOptions, predictor: P) -> Result<Self> {
-        if options.history == 0 || options.max_pending == 0 {
+        if options.history == 0 || options.max_pending == 0 || options.max_predicted_run == 0 {
             return Err(Error::Parameter {
-                name: "history / max_pending",
-                value: format!("{} / {}", options.history, options.max_pending),
+                name: "history / max_pending / max_predicted_run",
+                value: format!(
+                    "{} / {} / {}",
+                    options.history, options.max_pending, options.max_predicted_run
+                ),
                 expected: "at least 1 frame each",
             });
         }
@@ -177,6 +185,7 @@ impl<P: Predictor> JitterBuffer<P> {
             counts: PacketCounts::default(),
             slots: 0,
             last_packet: None,
+            predicted_run: 0,
         })
     }
 
@@ -355,6 +364,11 @@ impl<P: Predictor> JitterBuffer<P> {
     /// The relative timestamp of the next slot, if one can be scheduled.
     fn next_slot(&self) -> Option<i64> {
         let first_pending = self.pending.keys().next().copied();
+        if self.predicted_run >= self.options.max_predicted_run {
+            // The link was silent: resume at the first frame that came, skipping the slots
+            // of the silence (none is scheduled until one comes).
+            return first_pending;
+        }
         match self.last_shown {
             None => first_pending,
             Some(last) => {
@@ -443,6 +457,10 @@ impl<P: Predictor> JitterBuffer<P> {
             mask,
         });
         self.last_shown = Some(rel);
+        self.predicted_run = match kind {
+            FrameKind::Predicted => self.predicted_run + 1,
+            _ => 0,
+        };
         let index = self.slots;
         self.slots += 1;
         Ok(Some(ShownFrame {
@@ -543,6 +561,45 @@ mod tests {
         assert_eq!(third.frame, &frame(1));
         let fourth = jb.show().unwrap().unwrap();
         assert_eq!((fourth.kind, fourth.frame), (FrameKind::Real, &frame(3)));
+    }
+
+    #[test]
+    fn prediction_stops_after_the_longest_run_and_resumes_with_the_link() {
+        let t0 = Instant::now();
+        let options = JitterOptions {
+            geometry: Geometry::new(W, H).ok(),
+            frame_period: Some(3000),
+            max_predicted_run: 2,
+            ..Default::default()
+        };
+        let mut jb = JitterBuffer::new(options, Repeat).unwrap();
+        let batches = packets(LineOrder::Progressive);
+        for bytes in batches[0].iter() {
+            jb.push(bytes, t0).unwrap();
+        }
+        assert_eq!(jb.show().unwrap().unwrap().kind, FrameKind::Real);
+        for _ in 0..2 {
+            assert_eq!(jb.show().unwrap().unwrap().kind, FrameKind::Predicted);
+        }
+        assert!(jb.next_due().is_none());
+        assert!(jb.show().unwrap().is_none(), "no third prediction in a row");
+        // Frame 3 is the slot after the two predicted ones; send a later one instead by
+        // shifting its timestamp 10 periods on: the silent slots are skipped.
+        let mut p = Packetizer::new(
+            Geometry::new(W, H).unwrap(),
+            PacketizerOptions {
+                mtu: 80,
+                ssrc: 42,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        for bytes in p.packetize(&frame(3), 5000 + 3000 * 13).unwrap().iter() {
+            jb.push(bytes, t0).unwrap();
+        }
+        let back = jb.show().unwrap().unwrap();
+        assert_eq!((back.kind, back.frame), (FrameKind::Real, &frame(3)));
+        assert_eq!(back.timestamp, 5000 + 3000 * 13);
     }
 
     #[test]

@@ -40,6 +40,21 @@ pub struct Shown<'a> {
 }
 
 /// Receives an RTP/RFC 4175 stream on UDP and shows one frame per deadline.
+///
+/// ```no_run
+/// # fn main() -> wavegate::Result<()> {
+/// use wavegate::predict::Repeat;
+/// use wavegate::teleop::{FrameKind, Receiver, ReceiverOptions};
+///
+/// let listen = "127.0.0.1:5006".parse().expect("a literal address");
+/// let mut receiver = Receiver::bind(listen, ReceiverOptions::default(), Repeat)?;
+/// while let Some(shown) = receiver.next_frame()? {
+///     if let FrameKind::Concealed { lines } = shown.shown.kind {
+///         println!("frame {}: {lines} lines concealed", shown.shown.index);
+///     }
+/// }
+/// # Ok(()) }
+/// ```
 pub struct Receiver<P: Predictor> {
     socket: UdpSocket,
     buffer: JitterBuffer<P>,
@@ -152,5 +167,61 @@ impl<P: Predictor> Receiver<P> {
             }
             Shown { shown, on_time }
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plane::Plane;
+    use crate::predict::Repeat;
+    use crate::teleop::jitter::FrameKind;
+    use crate::teleop::sender::{SenderOptions, send};
+
+    #[test]
+    fn frames_sent_over_loopback_are_shown_real_then_the_stream_ends() {
+        let frames: Vec<Plane<u8>> = (0..4)
+            .map(|k| Plane::from_fn(32, 16, |x, y| (x * 7 + y * 3 + 40 * k) as u8))
+            .collect();
+        let options = ReceiverOptions {
+            jitter: JitterOptions {
+                deadline: Duration::from_millis(300),
+                ..Default::default()
+            },
+            idle: Duration::from_millis(1500),
+        };
+        let listen = "127.0.0.1:0".parse().unwrap();
+        let mut receiver = Receiver::bind(listen, options, Repeat).unwrap();
+        let to = receiver.local_addr().unwrap();
+        let sent = frames.clone();
+        let sender = std::thread::spawn(move || {
+            let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+            let options = SenderOptions {
+                fps: 50.0,
+                ..SenderOptions::new(sent.len())
+            };
+            send(&socket, to, &sent, &options).unwrap()
+        });
+        let mut shown = Vec::new();
+        while let Some(frame) = receiver.next_frame().unwrap() {
+            shown.push((frame.shown.kind, frame.shown.frame.clone()));
+            if shown.len() == frames.len() {
+                break;
+            }
+        }
+        let summary = sender.join().unwrap();
+        assert_eq!(summary.frames, 4);
+        assert_eq!(receiver.counts().received, summary.packets);
+        for (k, (kind, frame)) in shown.iter().enumerate() {
+            assert_eq!(*kind, FrameKind::Real, "frame {k}");
+            assert_eq!(frame, &frames[k], "frame {k}");
+        }
+        // Nothing more comes: at most `max_predicted_run` predictions, then the end.
+        let mut extra = 0;
+        while let Some(frame) = receiver.next_frame().unwrap() {
+            assert_eq!(frame.shown.kind, FrameKind::Predicted);
+            extra += 1;
+        }
+        assert!(extra <= 10, "{extra} predicted frames after the stream");
     }
 }
