@@ -126,8 +126,10 @@ pub enum FillArg {
     truth. After 10 frames predicted in a row the viewer waits for the link instead of \
     extrapolating further, and resumes at the first frame that comes. The frame size is \
     learned from the first complete frame unless --size is given.\n\n\
-    --truth compares shown frame k with the k-th true frame (name order), assuming the \
-    first frame shown is the first one sent. PSNR of a frame identical to the truth counts \
+    --truth compares the shown frame at stream position k (frame periods since the first \
+    frame shown, from the RTP timestamps) with the k-th true frame in name order, assuming \
+    the first frame shown is the first one sent; --out names frames by that position. \
+    PSNR of a frame identical to the truth counts \
     as 100 dB."
 )]
 pub struct ViewArgs {
@@ -309,7 +311,7 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
         let Some(shown) = receiver.next_frame()? else {
             break;
         };
-        let index = shown.shown.index as usize;
+        let index = shown.shown.position as usize;
         let true_frame = truth.as_ref().and_then(|t| t.get(index));
         stats.record(&shown, true_frame);
         if let Some(out) = &args.out {

@@ -83,6 +83,9 @@ pub enum FrameKind {
 pub struct ShownFrame<'a> {
     /// Slot number, 0 for the first frame shown.
     pub index: u64,
+    /// Frame number in the stream from its timestamp: frame periods since the first frame
+    /// shown (equal to `index` unless slots of a silent link were skipped).
+    pub position: u64,
     /// RTP timestamp of the slot.
     pub timestamp: u32,
     /// Real, concealed or predicted.
@@ -462,9 +465,12 @@ impl<P: Predictor> JitterBuffer<P> {
             _ => 0,
         };
         let index = self.slots;
+        let period = i64::from(self.period());
+        let position = ((rel.max(0) + period / 2) / period) as u64;
         self.slots += 1;
         Ok(Some(ShownFrame {
             index,
+            position,
             timestamp: ts0.wrapping_add(rel as u32),
             kind,
             due,
@@ -600,6 +606,7 @@ mod tests {
         let back = jb.show().unwrap().unwrap();
         assert_eq!((back.kind, back.frame), (FrameKind::Real, &frame(3)));
         assert_eq!(back.timestamp, 5000 + 3000 * 13);
+        assert_eq!((back.index, back.position), (3, 13));
     }
 
     #[test]
