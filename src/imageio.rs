@@ -46,12 +46,20 @@ impl Default for Limits {
 /// ```
 pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
     let path = path.as_ref();
+    let bytes = read_bytes(path, limits)?;
+    decode_grey(&bytes, path, limits)
+}
+
+/// Reads an image file's bytes after the checks that need no decoding: a file, not empty,
+/// at most `limits.max_file_bytes` (for callers that also hash the bytes).
+pub fn read_bytes(path: impl AsRef<Path>, limits: &Limits) -> Result<Vec<u8>> {
+    let path = path.as_ref();
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
-        return Err(Error::Invalid(format!(
-            "{}: is a directory, expected an image file",
-            path.display()
-        )));
+        return Err(Error::PathKind {
+            path: path.into(),
+            expected: "an image file, not a directory",
+        });
     }
     if meta.len() == 0 {
         return Err(Error::Decode {
@@ -71,8 +79,7 @@ pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
             ),
         });
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    decode_grey(&bytes, path, limits)
+    std::fs::read(path).map_err(|e| Error::io(path, e))
 }
 
 /// Decodes image bytes to an 8-bit grey plane; `path` is only used in messages.
@@ -174,15 +181,18 @@ pub fn write_png_grey(path: impl AsRef<Path>, plane: &Plane<u8>) -> Result<()> {
         plane.data().to_vec(),
     )
     .ok_or_else(|| {
-        Error::Invalid(format!(
-            "{}: plane size does not fit an image",
+        Error::Internal(format!(
+            "{}: plane size does not match its data",
             path.display()
         ))
     })?;
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::Encode {
+                path: path.into(),
+                reason: other.to_string(),
+            },
         })
 }
 
@@ -192,7 +202,10 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::Encode {
+                path: path.into(),
+                reason: other.to_string(),
+            },
         })
 }
 

@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::face::{FacePipeline, NormalisedFace, features};
 use crate::gallery::Gallery;
 use crate::gallery::calibrate::{self, DEFAULT_TARGET_FMR};
+use crate::gallery::checkpoint::Probe;
 use crate::gallery::clock::now_rfc3339;
 use crate::gallery::codec::{self, StoredCrop, StoredTemplate};
 use crate::gallery::integrity::{Key, sha256_hex};
@@ -36,7 +37,7 @@ pub struct EnrolOptions {
     /// Target false-match rate for the threshold; `None` keeps the gallery's current target
     /// ([`DEFAULT_TARGET_FMR`] for a new gallery).
     pub target_fmr: Option<f64>,
-    /// How the model is fitted (default: [`calibrate::gallery_subspace_options`]).
+    /// How the model is fitted (default: the gallery's LDA settings, with regularisation).
     pub subspace: SubspaceOptions,
     /// Replaces the gallery's key hint (shown when no key is set); `None` keeps it.
     pub key_hint: Option<String>,
@@ -59,40 +60,30 @@ pub struct ProbeImage {
     pub grey: Plane<u8>,
     /// SHA-256 of the file's bytes, lower-case hex.
     pub sha256: String,
+    /// The file's path as given (recorded in the audit log).
+    pub source: String,
 }
 
-/// Reads an image file within `limits`, keeping the SHA-256 of its bytes.
+impl ProbeImage {
+    /// The probe a [`Checkpoint`](crate::gallery::Checkpoint) decides on.
+    pub fn probe(&self) -> Probe<'_> {
+        Probe {
+            image: &self.grey,
+            source: &self.source,
+            sha256: Some(&self.sha256),
+        }
+    }
+}
+
+/// Reads an image file within `limits` (see [`crate::imageio::read_grey`]), keeping the
+/// SHA-256 of its bytes.
 pub fn read_image(path: &Path, limits: &Limits) -> Result<ProbeImage> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.is_dir() {
-        return Err(Error::Invalid(format!(
-            "{}: is a directory, expected an image file",
-            path.display()
-        )));
-    }
-    if meta.len() > limits.max_file_bytes {
-        return Err(Error::TooLarge {
-            path: path.into(),
-            width: 0,
-            height: 0,
-            limit: format!(
-                "{} bytes on disk (file has {})",
-                limits.max_file_bytes,
-                meta.len()
-            ),
-        });
-    }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    if bytes.is_empty() {
-        return Err(Error::Decode {
-            path: path.into(),
-            reason: "file is empty".into(),
-        });
-    }
+    let bytes = crate::imageio::read_bytes(path, limits)?;
     let grey = decode_grey(&bytes, path, limits)?;
     Ok(ProbeImage {
         grey,
         sha256: sha256_hex(&bytes),
+        source: path.display().to_string(),
     })
 }
 
@@ -270,11 +261,11 @@ pub fn enrol(
     };
     let mut base = load_base(current.as_ref(), mode)?;
     if base.mode != mode {
-        return Err(Error::Invalid(format!(
-            "{}: the gallery is in {} mode, the images were prepared in {mode} mode",
-            root.display(),
-            base.mode
-        )));
+        return Err(Error::Mode {
+            path: root.to_path_buf(),
+            gallery: base.mode.to_string(),
+            images: mode.to_string(),
+        });
     }
     let mut owner_of: HashMap<String, String> = HashMap::new();
     for (id, (rec, _)) in &base.working {
@@ -368,10 +359,10 @@ pub fn remove(
 ) -> Result<ChangeReport> {
     change_existing(root, key, options, |working| {
         if working.remove(id.as_str()).is_none() {
-            return Err(Error::Invalid(format!(
-                "{}: staff id {id} is not enrolled",
-                root.display()
-            )));
+            return Err(Error::NotEnrolled {
+                path: root.to_path_buf(),
+                staff_id: id.to_string(),
+            });
         }
         Ok(Some(id.clone()))
     })
@@ -503,9 +494,11 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
         }
     }
     if samples.len() == 1 {
-        return Err(Error::Invalid(
-            "the model needs at least 2 enrolled images in the gallery; enrol more images".into(),
-        ));
+        return Err(Error::TooFew {
+            what: "enrolled images in the gallery (for the model)",
+            needed: 2,
+            got: samples.len(),
+        });
     }
     let mut files = BTreeMap::new();
     let (model_info, templates, dim, note, thresholds) = if samples.is_empty() {

@@ -8,22 +8,22 @@ use crate::error::{Error, Result};
 use crate::gallery::integrity::FileDigest;
 
 /// Value of [`Manifest::format`].
-pub const FORMAT: &str = "wavegate-gallery";
+pub(super) const FORMAT: &str = "wavegate-gallery";
 /// Manifest format version written by this build (and the only one it reads).
-pub const FORMAT_VERSION: u32 = 1;
+pub(super) const FORMAT_VERSION: u32 = 1;
 /// Manifest file name inside a version.
-pub const MANIFEST_FILE: &str = "manifest.json";
+pub(super) const MANIFEST_FILE: &str = "manifest.json";
 /// Thresholds file name inside a version.
-pub const THRESHOLDS_FILE: &str = "thresholds.json";
+pub(super) const THRESHOLDS_FILE: &str = "thresholds.json";
 /// Model file name inside a version (present when at least one person is enrolled).
-pub const MODEL_FILE: &str = "model.bin";
+pub(super) const MODEL_FILE: &str = "model.bin";
 /// Templates file name inside a version.
-pub const TEMPLATES_FILE: &str = "templates.bin";
+pub(super) const TEMPLATES_FILE: &str = "templates.bin";
 /// Directory of the per-person crops files inside a version.
-pub const CROPS_DIR: &str = "crops";
+pub(super) const CROPS_DIR: &str = "crops";
 
 /// The crops file of one person, relative to the version directory.
-pub fn crops_file(staff_id: &str) -> String {
+pub(super) fn crops_file(staff_id: &str) -> String {
     format!("{CROPS_DIR}/{staff_id}.crops")
 }
 
@@ -78,7 +78,7 @@ pub struct ImageRecord {
     pub enrolled: String,
 }
 
-/// One enrolled person. Their crops, in the order of `images`, are in [`crops_file`]`(id)`.
+/// One enrolled person. Their crops, in the order of `images`, are in `crops/<id>.crops`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StaffRecord {
@@ -98,9 +98,9 @@ pub struct StaffRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
-    /// Always [`FORMAT`].
+    /// Always `"wavegate-gallery"`.
     pub format: String,
-    /// [`FORMAT_VERSION`].
+    /// The manifest format version (now 1).
     pub format_version: u32,
     /// Counter raised by every change; equals the `n` of `versions/v<n>`.
     pub gallery_version: u64,

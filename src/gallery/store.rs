@@ -24,15 +24,15 @@ use crate::error::{Error, Result};
 use crate::gallery::integrity::{self, FileDigest, Key, TagRecord};
 
 /// Name of the pointer file.
-pub const CURRENT_FILE: &str = "CURRENT";
+pub(super) const CURRENT_FILE: &str = "CURRENT";
 /// Name of the lock file.
-pub const LOCK_FILE: &str = "LOCK";
+pub(super) const LOCK_FILE: &str = "LOCK";
 /// Name of the directory holding versions.
-pub const VERSIONS_DIR: &str = "versions";
+pub(super) const VERSIONS_DIR: &str = "versions";
 /// Name of the tag file inside a version directory.
-pub const TAG_FILE: &str = "TAG";
+pub(super) const TAG_FILE: &str = "TAG";
 /// Largest stored file accepted when reading (a damaged size must not exhaust memory).
-pub const MAX_FILE_BYTES: u64 = 256 << 20;
+pub(super) const MAX_FILE_BYTES: u64 = 256 << 20;
 /// Deepest directory nesting inside a version.
 const MAX_DEPTH: usize = 3;
 /// How often a reader re-reads the pointer when its version vanished under it.
@@ -40,13 +40,13 @@ const READ_RETRIES: usize = 8;
 
 /// A gallery directory on disk.
 #[derive(Clone, Debug)]
-pub struct Store {
+pub(crate) struct Store {
     root: PathBuf,
 }
 
 /// One version's files as read from disk (relative `/`-separated path → bytes), `TAG` excluded.
 #[derive(Clone, Debug)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     /// The version number (the `n` of `versions/v<n>`).
     pub version: u64,
     /// Every file of the version except `TAG`.
@@ -59,7 +59,7 @@ pub struct Snapshot {
 
 /// What a read found wrong with the tag, when reading without requiring it to match.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum TagStatus {
+pub(crate) enum TagStatus {
     /// The tag matches the content under the given key.
     Valid,
     /// The tag is missing or does not match; the text says why.
@@ -68,7 +68,7 @@ pub enum TagStatus {
 
 impl Snapshot {
     /// Checks the tag against the content under `key`.
-    pub fn tag_status(&self, key: &Key) -> TagStatus {
+    pub(crate) fn tag_status(&self, key: &Key) -> TagStatus {
         match &self.tag {
             None => TagStatus::Invalid("integrity tag does not match: TAG file is missing".into()),
             Some(rec) => match integrity::check(key, &self.digests, rec) {
@@ -81,19 +81,19 @@ impl Snapshot {
 
 /// Proof of holding the gallery's exclusive lock; released on drop.
 #[derive(Debug)]
-pub struct WriteGuard<'a> {
+pub(crate) struct WriteGuard<'a> {
     store: &'a Store,
     _lock: File,
 }
 
 impl Store {
     /// A store rooted at `root` (nothing is touched until a read or a lock).
-    pub fn new(root: impl Into<PathBuf>) -> Self {
+    pub(crate) fn new(root: impl Into<PathBuf>) -> Self {
         Store { root: root.into() }
     }
 
     /// The gallery root directory.
-    pub fn root(&self) -> &Path {
+    pub(crate) fn root(&self) -> &Path {
         &self.root
     }
 
@@ -105,7 +105,7 @@ impl Store {
     }
 
     /// The live version number; `None` when the directory holds no gallery yet.
-    pub fn current_version(&self) -> Result<Option<u64>> {
+    pub(crate) fn current_version(&self) -> Result<Option<u64>> {
         let path = self.root.join(CURRENT_FILE);
         let text = match fs::read(&path) {
             Ok(t) => t,
@@ -114,10 +114,10 @@ impl Store {
                     return Ok(None);
                 }
                 if !self.root.is_dir() {
-                    return Err(Error::Invalid(format!(
-                        "{}: is not a directory, expected a gallery directory",
-                        self.root.display()
-                    )));
+                    return Err(Error::PathKind {
+                        path: self.root.clone(),
+                        expected: "a gallery directory, not a file",
+                    });
                 }
                 return Ok(None);
             }
@@ -129,7 +129,7 @@ impl Store {
     }
 
     /// Reads the live version without checking its tag; `None` when there is no gallery.
-    pub fn read_unchecked(&self) -> Result<Option<Snapshot>> {
+    pub(crate) fn read_unchecked(&self) -> Result<Option<Snapshot>> {
         let mut last_version = None;
         for _ in 0..READ_RETRIES {
             let Some(version) = self.current_version()? else {
@@ -147,15 +147,15 @@ impl Store {
                 Err(ReadError::Other(e)) => return Err(e),
             }
         }
-        Err(Error::Invalid(format!(
-            "{}: gallery kept changing while being read; try again",
-            self.root.display()
-        )))
+        Err(Error::Busy {
+            path: self.root.clone(),
+            reason: "gallery kept changing while being read",
+        })
     }
 
     /// Reads the live version and checks its tag under `key`; missing gallery and any
     /// mismatch are errors (the message says the integrity tag does not match).
-    pub fn read(&self, key: &Key) -> Result<Snapshot> {
+    pub(crate) fn read(&self, key: &Key) -> Result<Snapshot> {
         let snap = self.read_unchecked()?.ok_or_else(|| self.not_a_gallery())?;
         match snap.tag_status(key) {
             TagStatus::Valid => Ok(snap),
@@ -167,17 +167,14 @@ impl Store {
     }
 
     /// The error for a directory that holds no gallery.
-    pub fn not_a_gallery(&self) -> Error {
-        if self.root.exists() {
-            Error::Invalid(format!(
-                "{}: not a gallery (no {CURRENT_FILE} file); create one with `wavegate enroll`",
-                self.root.display()
-            ))
-        } else {
-            Error::Invalid(format!(
-                "{}: gallery directory does not exist",
-                self.root.display()
-            ))
+    pub(crate) fn not_a_gallery(&self) -> Error {
+        Error::NotAGallery {
+            path: self.root.clone(),
+            reason: if self.root.exists() {
+                "not a gallery (no CURRENT file); enrol someone to create one"
+            } else {
+                "gallery directory does not exist"
+            },
         }
     }
 
@@ -256,7 +253,7 @@ impl Store {
     }
 
     /// Takes the exclusive write lock (waits for other writers), creating the root if needed.
-    pub fn lock(&self) -> Result<WriteGuard<'_>> {
+    pub(crate) fn lock(&self) -> Result<WriteGuard<'_>> {
         if !self.root.exists() {
             fs::create_dir_all(&self.root).map_err(|e| Error::io(&self.root, e))?;
             if let Some(parent) = self.root.parent() {
@@ -268,10 +265,10 @@ impl Store {
                 });
             }
         } else if !self.root.is_dir() {
-            return Err(Error::Invalid(format!(
-                "{}: is not a directory, expected a gallery directory",
-                self.root.display()
-            )));
+            return Err(Error::PathKind {
+                path: self.root.clone(),
+                expected: "a gallery directory, not a file",
+            });
         }
         let path = self.root.join(LOCK_FILE);
         let file = OpenOptions::new()
@@ -289,7 +286,7 @@ impl Store {
     }
 
     /// Entries under `versions/` that are not the live version (left by an interrupted change).
-    pub fn leftovers(&self) -> Result<Vec<String>> {
+    pub(crate) fn leftovers(&self) -> Result<Vec<String>> {
         let current = self.current_version()?;
         let dir = self.root.join(VERSIONS_DIR);
         let mut out = Vec::new();
@@ -319,7 +316,7 @@ impl Store {
 
 impl WriteGuard<'_> {
     /// The live version, read and tag-checked under the lock; `None` when there is no gallery yet.
-    pub fn read(&self, key: &Key) -> Result<Option<Snapshot>> {
+    pub(crate) fn read(&self, key: &Key) -> Result<Option<Snapshot>> {
         match self.store.current_version()? {
             None => Ok(None),
             Some(_) => self.store.read(key).map(Some),
@@ -327,17 +324,22 @@ impl WriteGuard<'_> {
     }
 
     /// The number the next committed version will get.
-    pub fn next_version(&self) -> Result<u64> {
+    pub(crate) fn next_version(&self) -> Result<u64> {
         Ok(self.store.current_version()?.unwrap_or(0) + 1)
     }
 
     /// Writes `files` as version `version` (which must be [`Self::next_version`]), signs it with
     /// `key`, makes it live atomically and removes older versions and leftovers.
-    pub fn commit(&self, version: u64, files: &BTreeMap<String, Vec<u8>>, key: &Key) -> Result<()> {
+    pub(crate) fn commit(
+        &self,
+        version: u64,
+        files: &BTreeMap<String, Vec<u8>>,
+        key: &Key,
+    ) -> Result<()> {
         let expected = self.next_version()?;
         if version != expected {
-            return Err(Error::Invalid(format!(
-                "internal: commit of version {version}, expected {expected}"
+            return Err(Error::Internal(format!(
+                "commit of version {version}, expected {expected}"
             )));
         }
         for name in files.keys() {
@@ -364,7 +366,7 @@ impl WriteGuard<'_> {
         }
         let tag = integrity::sign(key, &integrity::digests(files));
         let tag_bytes = serde_json::to_vec_pretty(&tag)
-            .map_err(|e| Error::Invalid(format!("internal: cannot serialise tag: {e}")))?;
+            .map_err(|e| Error::Internal(format!("cannot serialise tag: {e}")))?;
         write_synced(&staging.join(TAG_FILE), &tag_bytes)?;
         for d in dirs.iter().rev() {
             sync_dir(d)?;
@@ -373,14 +375,18 @@ impl WriteGuard<'_> {
         // 2. Give it its final name.
         let final_dir = versions.join(format!("v{version}"));
         fs::rename(&staging, &final_dir).map_err(|e| Error::io(&final_dir, e))?;
+        crash_point();
         sync_dir(&versions)?;
+        crash_point();
 
         // 3. Switch the pointer atomically.
         let tmp = root.join(format!("CURRENT.tmp-{}", std::process::id()));
         write_synced(&tmp, format!("v{version}\n").as_bytes())?;
         let current = root.join(CURRENT_FILE);
         fs::rename(&tmp, &current).map_err(|e| Error::io(&current, e))?;
+        crash_point();
         sync_dir(root)?;
+        crash_point();
 
         // 4. The old version is no longer reachable: remove it.
         self.remove_leftovers()
@@ -396,6 +402,7 @@ impl WriteGuard<'_> {
             } else {
                 root.join(VERSIONS_DIR).join(&name)
             };
+            crash_point();
             let res = if path.is_dir() {
                 fs::remove_dir_all(&path)
             } else {
@@ -434,9 +441,7 @@ fn check_rel_path(name: &str) -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(Error::Invalid(format!(
-            "internal: bad stored file name {name:?}"
-        )))
+        Err(Error::Internal(format!("bad stored file name {name:?}")))
     }
 }
 
@@ -457,8 +462,44 @@ fn write_synced(path: &Path, bytes: &[u8]) -> Result<()> {
         .create_new(true)
         .open(path)
         .map_err(|e| Error::io(path, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(path, e))?;
-    f.sync_all().map_err(|e| Error::io(path, e))
+    let (first, rest) = bytes.split_at(bytes.len() / 2);
+    f.write_all(first).map_err(|e| Error::io(path, e))?;
+    crash_point(); // a torn file
+    f.write_all(rest).map_err(|e| Error::io(path, e))?;
+    f.sync_all().map_err(|e| Error::io(path, e))?;
+    crash_point();
+    Ok(())
+}
+
+/// The environment variable of the crash test hook (see [`crash_point`]).
+pub(crate) const CRASH_AT_ENV: &str = "WAVEGATE_CRASH_AT";
+
+/// The exit code of a process stopped by the crash test hook.
+pub(crate) const CRASH_EXIT_CODE: i32 = 86;
+
+/// Test hook for the crash-safety test: when `WAVEGATE_CRASH_AT=k` is set, the process
+/// ends at the k-th crash point (k ≥ 1) of its gallery changes, as `kill -9` would at that
+/// moment: with `exit`, so no further write, rename or fsync of ours runs (gallery files are
+/// written unbuffered), and no core file is left. Crash points sit between every durable
+/// step of a change (inside and after each file write, after each rename, before each
+/// removal), so a test that runs k = 1, 2, ... until a change completes has stopped it at
+/// every step, the same way on a slow and a fast machine. Unset (always, in production), the
+/// cost is one relaxed atomic load.
+fn crash_point() {
+    use std::sync::OnceLock;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static AT: OnceLock<Option<u64>> = OnceLock::new();
+    static SEEN: AtomicU64 = AtomicU64::new(0);
+    let at = AT.get_or_init(|| {
+        std::env::var(CRASH_AT_ENV)
+            .ok()
+            .and_then(|v| v.parse().ok())
+    });
+    if let Some(at) = *at
+        && SEEN.fetch_add(1, Ordering::Relaxed) + 1 == at
+    {
+        std::process::exit(CRASH_EXIT_CODE);
+    }
 }
 
 /// fsyncs a directory so that the entries created or renamed in it are durable.

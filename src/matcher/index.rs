@@ -16,7 +16,7 @@ use std::num::NonZero;
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 
-use super::{Identification, Match, StaffId, Template};
+use super::{Match, StaffId, Template};
 use crate::error::{Error, Result};
 
 /// The tree dimensions available (templates longer than 64 use the first 64 in the tree).
@@ -144,12 +144,16 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 fn normalised(v: &[f32], what: &str) -> Result<Vec<f32>> {
     let norm = dot(v, v).sqrt();
     if !norm.is_finite() {
-        return Err(Error::Invalid(format!("{what} has non-finite values")));
+        return Err(Error::Degenerate {
+            what: what.to_string(),
+            reason: "has non-finite values".into(),
+        });
     }
     if norm == 0.0 {
-        return Err(Error::Invalid(format!(
-            "{what} is all zeros (no direction)"
-        )));
+        return Err(Error::Degenerate {
+            what: what.to_string(),
+            reason: "is all zeros (no direction)".into(),
+        });
     }
     Ok(v.iter().map(|x| x / norm).collect())
 }
@@ -160,15 +164,18 @@ impl MatcherIndex {
     /// empty index (every identification is empty).
     pub fn build(templates: Vec<Template>) -> Result<Self> {
         if templates.len() >= u32::MAX as usize {
-            return Err(Error::Invalid(format!(
-                "too many templates: {} (at most {})",
-                templates.len(),
-                u32::MAX - 1
-            )));
+            return Err(Error::Parameter {
+                name: "template count",
+                value: templates.len().to_string(),
+                expected: "at most 4294967294 (u32::MAX - 1)",
+            });
         }
         let dim = templates.first().map_or(0, |t| t.vector.len());
         if !templates.is_empty() && dim == 0 {
-            return Err(Error::Invalid("templates are empty vectors".into()));
+            return Err(Error::Empty {
+                what: "template vectors",
+                expected: "at least one dimension",
+            });
         }
         let mut vectors = Vec::with_capacity(templates.len() * dim);
         let mut owner = Vec::with_capacity(templates.len());
@@ -288,16 +295,6 @@ impl MatcherIndex {
             }
             wanted = (wanted * 4).min(total);
         }
-    }
-
-    /// Open-set identification: the best match if its score is at least `threshold`,
-    /// otherwise unknown (with the closest candidate).
-    pub fn identify_open(&self, probe: &[f32], threshold: f32) -> Result<Identification> {
-        let best = self.try_identify(probe, 1)?.into_iter().next();
-        Ok(match best {
-            Some(m) if m.score >= threshold => Identification::Identified(m),
-            best => Identification::Unknown { best },
-        })
     }
 
     /// 1:1 verification: the best score of the probe against the claimed member's
@@ -492,29 +489,6 @@ mod tests {
                 &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
                 3,
             ),
-        );
-    }
-
-    #[test]
-    fn open_set_decision() {
-        let templates = random_templates(10, 3, 16, 8);
-        let index = MatcherIndex::build(templates.clone()).unwrap();
-        let probe = templates[0].vector.clone();
-        match index.identify_open(&probe, 0.99).unwrap() {
-            Identification::Identified(m) => assert_eq!(m.staff_id, templates[0].staff_id),
-            other => panic!("expected identified, got {other:?}"),
-        }
-        let other: Vec<f32> = probe.iter().map(|v| -v).collect();
-        let closest = index.identify(&other, 1).remove(0);
-        assert_eq!(
-            index.identify_open(&other, closest.score + 0.01).unwrap(),
-            Identification::Unknown {
-                best: Some(closest.clone())
-            }
-        );
-        assert_eq!(
-            index.identify_open(&other, closest.score).unwrap(),
-            Identification::Identified(closest)
         );
     }
 

@@ -5,6 +5,7 @@ mod checkpoint;
 mod classical;
 mod cli_edges;
 mod faces;
+mod shared;
 mod subspace;
 mod teleop;
 mod wavelet;
