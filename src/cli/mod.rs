@@ -15,6 +15,7 @@ mod gallery_cmd;
 mod identify;
 mod lines;
 mod obstacles;
+mod teleop;
 mod verify;
 mod wavelet;
 
@@ -53,6 +54,9 @@ pub enum Command {
     Wavelet(wavelet::Args),
     /// Robot clearance, distance matrix, polar scan and joystick force from the edges.
     Obstacles(obstacles::Args),
+    /// The teleoperation video link: send, relay (lossy) and view (concealing) RTP video.
+    #[command(subcommand)]
+    Teleop(teleop::Command),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -89,6 +93,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Lines(a) => lines::run(a, json),
         Command::Edges(a) => edges::run(a, json),
         Command::Wavelet(a) => wavelet::run(a, json),
+        Command::Teleop(c) => teleop::run(c, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),

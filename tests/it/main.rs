@@ -8,4 +8,5 @@ mod faces;
 mod robot;
 mod shared;
 mod subspace;
+mod teleop;
 mod wavelet;
