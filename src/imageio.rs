@@ -3,10 +3,10 @@
 //! Input is treated as hostile: the header is read first and the size limits are checked
 //! before any pixel is decoded, and every failure is an [`Error`] naming the file.
 
-use std::io::{BufReader, Cursor};
+use std::io::{Cursor, Read};
 use std::path::Path;
 
-use image::{ImageFormat, ImageReader};
+use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 
 use crate::error::{Error, Result};
 use crate::plane::Plane;
@@ -18,14 +18,18 @@ pub struct Limits {
     pub max_width: u32,
     /// Largest accepted height in pixels.
     pub max_height: u32,
-    /// Largest accepted number of decoded bytes (all channels, all bit depths).
+    /// Largest accepted decoded size in bytes, counted in the file's own colour type and
+    /// bit depth: width × height × channels × bytes per channel (1 for 8-bit, 2 for
+    /// 16-bit). The grey plane returned adds width × height bytes on top.
     pub max_decoded_bytes: u64,
     /// Largest accepted file size in bytes.
     pub max_file_bytes: u64,
 }
 
 impl Default for Limits {
-    /// 16384 × 16384 pixels, 512 MiB decoded, 256 MiB on disk.
+    /// 16384 × 16384 pixels, 512 MiB decoded, 256 MiB on disk: a 16384 × 16384 8-bit grey
+    /// image (256 MiB) or 8-bit RGB image up to about 13377 × 13377 passes; 16-bit RGBA is
+    /// accepted up to 67 Mpixel (for example 8192 × 8192).
     fn default() -> Self {
         Limits {
             max_width: 16_384,
@@ -48,10 +52,13 @@ pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
     let path = path.as_ref();
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
-        return Err(Error::Invalid(format!(
-            "{}: is a directory, expected an image file",
-            path.display()
-        )));
+        return Err(Error::io(
+            path,
+            std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a directory, expected an image file",
+            ),
+        ));
     }
     if meta.len() == 0 {
         return Err(Error::Decode {
@@ -75,31 +82,58 @@ pub fn read_grey(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<u8>> {
     decode_grey(&bytes, path, limits)
 }
 
+/// Reads an image from a stream (a camera pipeline's stdin, a socket) and converts it to an
+/// 8-bit grey plane; `name` stands for the source in messages (for example `"<stdin>"`).
+///
+/// At most [`Limits::max_file_bytes`] are read: a longer stream is refused without reading
+/// the rest. The stream is read to its end, so one call takes one image.
+///
+/// ```no_run
+/// # fn main() -> wavegate::Result<()> {
+/// use wavegate::imageio::{Limits, read_grey_from_reader};
+/// let grey = read_grey_from_reader(std::io::stdin().lock(), "<stdin>", &Limits::default())?;
+/// println!("{}x{}", grey.width(), grey.height());
+/// # Ok(()) }
+/// ```
+pub fn read_grey_from_reader(reader: impl Read, name: &str, limits: &Limits) -> Result<Plane<u8>> {
+    let path = Path::new(name);
+    let mut bytes = Vec::new();
+    reader
+        .take(limits.max_file_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.is_empty() {
+        return Err(Error::Decode {
+            path: path.into(),
+            reason: "no bytes (the stream was empty)".into(),
+        });
+    }
+    if bytes.len() as u64 > limits.max_file_bytes {
+        return Err(Error::TooLarge {
+            path: path.into(),
+            width: 0,
+            height: 0,
+            limit: format!(
+                "{} bytes of input (the stream is longer)",
+                limits.max_file_bytes
+            ),
+        });
+    }
+    decode_grey(&bytes, path, limits)
+}
+
 /// Decodes image bytes to an 8-bit grey plane; `path` is only used in messages.
+///
+/// The header is read first: width, height and the decoded size in the file's own colour
+/// type and bit depth (width × height × channels × bytes per channel, so a 16384 × 16384
+/// 8-bit grey image is 256 MiB and a 16-bit RGBA one 2 GiB) are checked against `limits`
+/// before any pixel is decoded. An EXIF orientation (JPEG, TIFF) is applied, so a portrait
+/// phone photo comes out upright; an unreadable EXIF block is ignored as cameras write
+/// broken ones, and the image is then returned as stored.
 pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u8>> {
     let format =
         image::guess_format(bytes).map_err(|_| Error::UnsupportedFormat { path: path.into() })?;
-    let header = ImageReader::with_format(BufReader::new(Cursor::new(bytes)), format);
-    let (width, height) = header.into_dimensions().map_err(|e| Error::Decode {
-        path: path.into(),
-        reason: one_line(&e.to_string()),
-    })?;
-    check_limits(path, width, height, limits)?;
-    if format == ImageFormat::Jpeg && !jpeg_has_end_marker(bytes) {
-        // The JPEG decoder pads a scan that was cut short with grey rows instead of failing.
-        return Err(Error::Decode {
-            path: path.into(),
-            reason: "JPEG is truncated (no end-of-image marker after the last scan)".into(),
-        });
-    }
-
-    let mut reader = ImageReader::with_format(BufReader::new(Cursor::new(bytes)), format);
-    let mut decoder_limits = image::Limits::default();
-    decoder_limits.max_image_width = Some(limits.max_width);
-    decoder_limits.max_image_height = Some(limits.max_height);
-    decoder_limits.max_alloc = Some(limits.max_decoded_bytes);
-    reader.limits(decoder_limits);
-    let decoded = reader.decode().map_err(|e| match e {
+    let decode_error = |e: image::ImageError, width: u32, height: u32| match e {
         image::ImageError::Limits(_) => Error::TooLarge {
             path: path.into(),
             width,
@@ -114,7 +148,34 @@ pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u
             path: path.into(),
             reason: one_line(&other.to_string()),
         },
-    })?;
+    };
+    let mut reader = ImageReader::with_format(Cursor::new(bytes), format);
+    let mut decoder_limits = image::Limits::default();
+    decoder_limits.max_image_width = Some(limits.max_width);
+    decoder_limits.max_image_height = Some(limits.max_height);
+    // The decoder's own working buffers; the output buffer is checked below.
+    decoder_limits.max_alloc = Some(limits.max_decoded_bytes);
+    reader.limits(decoder_limits);
+    let mut decoder = match reader.into_decoder() {
+        Ok(d) => d,
+        // The size is not known when the header itself is over the limits.
+        Err(e) => return Err(decode_error(e, 0, 0)),
+    };
+    let (width, height) = decoder.dimensions();
+    check_limits(path, width, height, decoder.total_bytes(), limits)?;
+    if format == ImageFormat::Jpeg && !jpeg_has_end_marker(bytes) {
+        // The JPEG decoder pads a scan that was cut short with grey rows instead of failing.
+        return Err(Error::Decode {
+            path: path.into(),
+            reason: "JPEG is truncated (no end-of-image marker after the last scan)".into(),
+        });
+    }
+    let orientation = decoder
+        .orientation()
+        .unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut decoded =
+        DynamicImage::from_decoder(decoder).map_err(|e| decode_error(e, width, height))?;
+    decoded.apply_orientation(orientation);
     let luma = decoded.into_luma8();
     let (w, h) = luma.dimensions();
     Plane::from_vec(w as usize, h as usize, luma.into_raw())
@@ -137,7 +198,15 @@ fn one_line(message: &str) -> String {
     message.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-fn check_limits(path: &Path, width: u32, height: u32, limits: &Limits) -> Result<()> {
+/// Checks the header's facts: pixels on each side, and `decoded_bytes`, the decoder's output
+/// in the file's own colour type and depth.
+fn check_limits(
+    path: &Path,
+    width: u32,
+    height: u32,
+    decoded_bytes: u64,
+    limits: &Limits,
+) -> Result<()> {
     if width == 0 || height == 0 {
         return Err(Error::Decode {
             path: path.into(),
@@ -152,14 +221,15 @@ fn check_limits(path: &Path, width: u32, height: u32, limits: &Limits) -> Result
             limit: format!("{}x{} pixels", limits.max_width, limits.max_height),
         });
     }
-    // Four 16-bit channels is the widest layout we decode.
-    let worst_bytes = u64::from(width) * u64::from(height) * 8;
-    if worst_bytes > limits.max_decoded_bytes.saturating_mul(2) {
+    if decoded_bytes > limits.max_decoded_bytes {
         return Err(Error::TooLarge {
             path: path.into(),
             width,
             height,
-            limit: format!("{} decoded bytes", limits.max_decoded_bytes),
+            limit: format!(
+                "{} decoded bytes (this image decodes to {decoded_bytes})",
+                limits.max_decoded_bytes
+            ),
         });
     }
     Ok(())
@@ -173,16 +243,18 @@ pub fn write_png_grey(path: impl AsRef<Path>, plane: &Plane<u8>) -> Result<()> {
         plane.height() as u32,
         plane.data().to_vec(),
     )
-    .ok_or_else(|| {
-        Error::Invalid(format!(
-            "{}: plane size does not fit an image",
-            path.display()
-        ))
+    .ok_or_else(|| Error::Shape {
+        what: "grey plane written as PNG",
+        expected: "width * height bytes".into(),
+        got: format!("{} bytes", plane.data().len()),
     })?;
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::io(
+                path,
+                std::io::Error::other(format!("cannot write PNG: {other}")),
+            ),
         })
 }
 
@@ -192,7 +264,10 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
     img.save_with_format(path, ImageFormat::Png)
         .map_err(|e| match e {
             image::ImageError::IoError(io) => Error::io(path, io),
-            other => Error::Invalid(format!("{}: cannot write PNG: {other}", path.display())),
+            other => Error::io(
+                path,
+                std::io::Error::other(format!("cannot write PNG: {other}")),
+            ),
         })
 }
 
@@ -262,5 +337,138 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(err, Error::UnsupportedFormat { .. }), "{err}");
+    }
+
+    /// A PNG whose header claims `width` x `height` in `colour` (IHDR colour type and bit
+    /// depth), with no pixel data behind it: only the header decides.
+    fn png_header(width: u32, height: u32, colour_type: u8, bit_depth: u8) -> Vec<u8> {
+        fn crc32(bytes: &[u8]) -> u32 {
+            let mut crc = 0xFFFF_FFFFu32;
+            for &b in bytes {
+                crc ^= u32::from(b);
+                for _ in 0..8 {
+                    crc = if crc & 1 == 1 {
+                        (crc >> 1) ^ 0xEDB8_8320
+                    } else {
+                        crc >> 1
+                    };
+                }
+            }
+            !crc
+        }
+        let mut chunk = b"IHDR".to_vec();
+        chunk.extend(width.to_be_bytes());
+        chunk.extend(height.to_be_bytes());
+        chunk.extend([bit_depth, colour_type, 0, 0, 0]);
+        let mut v = b"\x89PNG\r\n\x1a\n".to_vec();
+        v.extend(13u32.to_be_bytes());
+        v.extend(&chunk);
+        v.extend(crc32(&chunk).to_be_bytes());
+        let idat = b"IDAT".to_vec();
+        v.extend(0u32.to_be_bytes());
+        v.extend(&idat);
+        v.extend(crc32(&idat).to_be_bytes());
+        v
+    }
+
+    #[test]
+    fn decoded_size_counts_the_real_colour_type_and_depth() {
+        let limits = Limits::default();
+        // 16384 x 16384 16-bit RGBA is 2 GiB decoded: refused from its header.
+        let err = decode_grey(
+            &png_header(16_384, 16_384, 6, 16),
+            Path::new("rgba16.png"),
+            &limits,
+        )
+        .unwrap_err();
+        assert!(matches!(err, Error::TooLarge { .. }), "{err}");
+        assert!(err.to_string().contains("2147483648"), "{err}");
+        // 8192 x 8192 16-bit RGBA is exactly 512 MiB: passes the size check and only then
+        // fails, on the missing pixel data.
+        let err = decode_grey(
+            &png_header(8_192, 8_192, 6, 16),
+            Path::new("ok.png"),
+            &limits,
+        )
+        .unwrap_err();
+        assert!(matches!(err, Error::Decode { .. }), "{err}");
+        // One more row is over.
+        let err = decode_grey(
+            &png_header(8_192, 8_193, 6, 16),
+            Path::new("over.png"),
+            &limits,
+        )
+        .unwrap_err();
+        assert!(matches!(err, Error::TooLarge { .. }), "{err}");
+        // 16384 x 16384 8-bit grey is 256 MiB: within the limit (the old check assumed
+        // 8 bytes a pixel and refused it).
+        let err = decode_grey(
+            &png_header(16_384, 16_384, 0, 8),
+            Path::new("grey.png"),
+            &limits,
+        )
+        .unwrap_err();
+        assert!(matches!(err, Error::Decode { .. }), "{err}");
+    }
+
+    #[test]
+    fn a_16384_square_8_bit_grey_png_decodes() {
+        use image::ImageEncoder;
+        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        let side = 16_384u32;
+        let mut pixels = vec![0u8; (side * side) as usize];
+        pixels[(side * side - 1) as usize] = 200; // last pixel, to see the data came through
+        let mut png = Vec::new();
+        PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::NoFilter)
+            .write_image(&pixels, side, side, image::ExtendedColorType::L8)
+            .unwrap();
+        drop(pixels);
+        let plane = decode_grey(&png, Path::new("big.png"), &Limits::default()).unwrap();
+        assert_eq!(plane.dims(), (16_384, 16_384));
+        assert_eq!(plane.get(16_383, 16_383), 200);
+        assert_eq!(plane.get(0, 0), 0);
+    }
+
+    #[test]
+    fn exif_orientation_6_is_applied() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let upright = read_grey(
+            dir.join("faces/yale/subject02.normal.png"),
+            &Limits::default(),
+        )
+        .unwrap();
+        let turned = read_grey(
+            dir.join("images/yale02_orientation6.jpg"),
+            &Limits::default(),
+        )
+        .unwrap();
+        // Stored 243 x 320 on its side; shown upright as 320 x 243.
+        assert_eq!(turned.dims(), upright.dims());
+        let mean_abs: f64 = upright
+            .data()
+            .iter()
+            .zip(turned.data())
+            .map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs())
+            .sum::<f64>()
+            / upright.data().len() as f64;
+        // JPEG at quality 92 stays within a few grey levels; a wrong rotation is tens off.
+        assert!(mean_abs < 3.0, "mean |difference| {mean_abs}");
+    }
+
+    #[test]
+    fn reads_from_a_stream_with_limits() {
+        let bytes = pgm(7, 4);
+        let p = read_grey_from_reader(&bytes[..], "<stdin>", &Limits::default()).unwrap();
+        assert_eq!(p.dims(), (7, 4));
+        let err = read_grey_from_reader(&b""[..], "<stdin>", &Limits::default()).unwrap_err();
+        assert!(matches!(err, Error::Decode { .. }), "{err}");
+        assert!(err.to_string().starts_with("<stdin>: "), "{err}");
+        let small = Limits {
+            max_file_bytes: 20,
+            ..Limits::default()
+        };
+        let err = read_grey_from_reader(&bytes[..], "<stdin>", &small).unwrap_err();
+        assert!(matches!(err, Error::TooLarge { .. }), "{err}");
+        assert!(err.to_string().contains("20 bytes of input"), "{err}");
     }
 }
