@@ -10,7 +10,7 @@
 use image::imageops::FilterType;
 
 use crate::error::{Error, Result};
-use crate::face::FaceBox;
+use crate::face::{FaceBox, resample};
 use crate::plane::Plane;
 
 /// The SeetaFace frontal model, BSD-2 (see `src/face/model/README.md`).
@@ -24,7 +24,8 @@ const WINDOW: u32 = 40;
 pub struct DetectOptions {
     /// Smallest face side searched, in frame pixels (≥ 20).
     pub min_face: u32,
-    /// Largest face side searched, in frame pixels (capped by the frame's shorter side).
+    /// Largest face side searched, in frame pixels (capped by the frame's shorter side;
+    /// [`DetectOptions::WHOLE_FRAME`] for no other cap).
     pub max_face: u32,
     /// Ratio between adjacent pyramid scales, in (0.1, 0.99); larger is finer and slower.
     pub pyramid_scale: f32,
@@ -37,16 +38,20 @@ pub struct DetectOptions {
 }
 
 impl Default for DetectOptions {
-    /// A checkpoint camera at 320×243: faces from 80 px (a third of the frame height: the
-    /// person at the checkpoint line, not passers-by behind) to 240 px (filling the frame);
-    /// pyramid ratio 0.8, step 4, threshold 2.0. The frame is scanned at half size, so
-    /// detection costs about 9 ms of CPU per 320×243 frame (against 14 ms from 64 px and
-    /// 21 ms from 40 px), and all 164 Yale faces (117-139 px) are found.
+    /// The field's face sizes: from 24 px (a person several metres from a 640×480 camera,
+    /// faces in a group photo) up to the whole frame ([`DetectOptions::WHOLE_FRAME`]: a
+    /// face filling a webcam at 50 cm); pyramid ratio 0.75, step 4, threshold 2.0.
+    ///
+    /// Measured (thread CPU time, release build, on a loaded 2-core machine): about 170 ms
+    /// per 640×480 composed scene of `tests/data/scenes` (58 of 60 faces of 24-60 px found,
+    /// no false alarm) against 240 ms for ratio 0.8 with the old resampling, and 19 ms per
+    /// 320×243 Yale frame (all 164 found). The cost grows with (40 / `min_face`)²: a
+    /// caller that only needs near faces raises `min_face` (80 px: 16 ms per scene).
     fn default() -> Self {
         DetectOptions {
-            min_face: 80,
-            max_face: 240,
-            pyramid_scale: 0.8,
+            min_face: 24,
+            max_face: DetectOptions::WHOLE_FRAME,
+            pyramid_scale: 0.75,
             step: 4,
             score_threshold: 2.0,
             max_frame_pixels: 16 << 20,
@@ -55,6 +60,10 @@ impl Default for DetectOptions {
 }
 
 impl DetectOptions {
+    /// The [`DetectOptions::max_face`] that searches up to the whole frame (the search
+    /// stops at the frame's shorter side whatever the value).
+    pub const WHOLE_FRAME: u32 = u32::MAX;
+
     fn validate(&self) -> Result<()> {
         if self.min_face < 20 {
             return Err(Error::Parameter {
@@ -101,6 +110,8 @@ impl DetectOptions {
 pub struct FaceDetector {
     inner: Box<dyn rustface::Detector>,
     options: DetectOptions,
+    /// The frame scaled for the search, kept between calls.
+    scaled: Vec<u8>,
 }
 
 impl std::fmt::Debug for FaceDetector {
@@ -124,7 +135,11 @@ impl FaceDetector {
         inner.set_pyramid_scale_factor(options.pyramid_scale);
         inner.set_slide_window_step(options.step, options.step);
         inner.set_score_thresh(options.score_threshold);
-        Ok(FaceDetector { inner, options })
+        Ok(FaceDetector {
+            inner,
+            options,
+            scaled: Vec::new(),
+        })
     }
 
     /// The options this detector was built with.
@@ -139,11 +154,15 @@ impl FaceDetector {
             return Ok(Vec::new());
         }
         if (w as u64) * (h as u64) > self.options.max_frame_pixels {
-            return Err(Error::Invalid(format!(
-                "frame is {w}x{h} = {} pixels, over the detector's limit of {} pixels",
-                w as u64 * h as u64,
-                self.options.max_frame_pixels
-            )));
+            return Err(Error::TooLarge {
+                path: "frame".into(),
+                width: w as u32,
+                height: h as u32,
+                limit: format!(
+                    "{} pixels of the face detector",
+                    self.options.max_frame_pixels
+                ),
+            });
         }
         let short = w.min(h) as f32;
         // Scale so that a face of min_face pixels fills the 40 px window.
@@ -151,25 +170,34 @@ impl FaceDetector {
         let sw = ((w as f32 * scale).round() as u32).max(1);
         let sh = ((h as f32 * scale).round() as u32).max(1);
         if u64::from(sw) * u64::from(sh) > self.options.max_frame_pixels {
-            return Err(Error::Invalid(format!(
-                "frame {w}x{h} would be scanned at {sw}x{sh} for faces from {} px, over the \
-                 detector's limit of {} pixels (raise min_face)",
-                self.options.min_face, self.options.max_frame_pixels
-            )));
+            return Err(Error::TooLarge {
+                path: "frame".into(),
+                width: w as u32,
+                height: h as u32,
+                limit: format!(
+                    "{} pixels of the face detector once scaled to {sw}x{sh} for faces from \
+                     {} px (raise min_face)",
+                    self.options.max_frame_pixels, self.options.min_face
+                ),
+            });
         }
         if sw.min(sh) < WINDOW || short < self.options.min_face as f32 {
             // No face of the searched sizes fits in this frame.
             return Ok(Vec::new());
         }
-        let grey = crate::imageio::to_gray_image(frame);
-        let scaled = if sw as usize == w && sh as usize == h {
-            grey
+        if scale >= 1.0 {
+            // Enlarging (faces under 40 px searched): bilinear in fixed point.
+            resample::bilinear_into(frame, sw as usize, sh as usize, &mut self.scaled);
         } else {
-            image::imageops::resize(&grey, sw, sh, FilterType::Triangle)
-        };
-        let max_face = (self.options.max_face as f32 * scale).round() as u32;
+            // Shrinking: an area-like filter, so that fine texture does not alias.
+            let grey = crate::imageio::to_gray_image(frame);
+            self.scaled = image::imageops::resize(&grey, sw, sh, FilterType::Triangle).into_raw();
+        }
+        // In scanned pixels, at most the scanned frame's shorter side (the cascade keeps the
+        // value as an i32: anything larger would wrap and lift the cap by accident).
+        let max_face = ((self.options.max_face as f32 * scale).round() as u32).min(sw.min(sh));
         self.inner.set_max_face_size(max_face.max(WINDOW));
-        let data = rustface::ImageData::new(scaled.as_raw(), sw, sh);
+        let data = rustface::ImageData::new(&self.scaled, sw, sh);
         let found = self.inner.detect(&data);
         let mut boxes: Vec<FaceBox> = found
             .iter()

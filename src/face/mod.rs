@@ -21,6 +21,7 @@ pub mod hausdorff;
 pub mod illumination;
 pub mod lines;
 pub mod profiles;
+mod resample;
 
 pub use align::{CropGeometry, EyePair, Point};
 pub use detect::{DetectOptions, FaceDetector};
