@@ -46,6 +46,6 @@ for t in $targets; do
     tail -40 "$log"
   fi
   grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb|^#[0-9]+.*DONE' "$log" || true
-  echo "== $t: $(grep -c . <(ls "target/corpus/$t")) new corpus entries"
+  echo "== $t: $(find "target/corpus/$t" -type f | wc -l) inputs in the working corpus fuzz/target/corpus/$t"
 done
 exit $status
