@@ -6,6 +6,7 @@ mod classical;
 mod cli_edges;
 mod faces;
 mod robot;
+mod scenes;
 mod shared;
 mod subspace;
 mod teleop;
