@@ -162,8 +162,14 @@ pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u
     reader.limits(decoder_limits);
     let mut decoder = match reader.into_decoder() {
         Ok(d) => d,
-        // The size is not known when the header itself is over the limits.
-        Err(e) => return Err(decode_error(e, 0, 0)),
+        // A header over the limits fails here; read its size again without our limits so
+        // that the message can say it.
+        Err(e) => {
+            let (width, height) = ImageReader::with_format(Cursor::new(bytes), format)
+                .into_dimensions()
+                .unwrap_or((0, 0));
+            return Err(decode_error(e, width, height));
+        }
     };
     let (width, height) = decoder.dimensions();
     check_limits(path, width, height, decoder.total_bytes(), limits)?;
