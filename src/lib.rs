@@ -12,6 +12,7 @@ pub mod face;
 pub mod gallery;
 pub mod imageio;
 pub mod matcher;
+pub mod metrics;
 pub mod plane;
 pub mod predict;
 pub mod subspace;

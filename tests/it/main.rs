@@ -5,5 +5,6 @@ mod checkpoint;
 mod classical;
 mod cli_edges;
 mod faces;
+mod metrics;
 mod subspace;
 mod wavelet;

@@ -1,0 +1,14 @@
+//! Measurements that report a number about images: PSNR and SSIM.
+//!
+//! * [`psnr`] is the peak signal-to-noise ratio for 8-bit planes (peak 255), as
+//!   scikit-image's `peak_signal_noise_ratio(a, b, data_range=255)`.
+//! * [`ssim`] is the mean structural similarity with scikit-image's
+//!   `structural_similarity(a, b, data_range=255)` defaults (7×7 uniform window, sample
+//!   covariance, K1 = 0.01, K2 = 0.03, the mean taken away from a 3-pixel border);
+//!   [`Ssim`] keeps its buffers for per-frame use.
+
+mod psnr;
+mod ssim;
+
+pub use psnr::{PEAK_8BIT, mse, psnr};
+pub use ssim::{SSIM_WINDOW, Ssim, ssim};
