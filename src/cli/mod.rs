@@ -13,6 +13,7 @@ mod eval_faces;
 mod gallery_cmd;
 mod identify;
 mod lines;
+mod predict;
 mod verify;
 mod wavelet;
 
@@ -49,6 +50,8 @@ pub enum Command {
     Edges(edges::Args),
     /// Write the wavelet decomposition of an image as the classic mosaic picture.
     Wavelet(wavelet::Args),
+    /// Predict each frame of a sequence from the ones before it and score every predictor.
+    Predict(predict::Args),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -83,6 +86,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Lines(a) => lines::run(a, json),
         Command::Edges(a) => edges::run(a, json),
         Command::Wavelet(a) => wavelet::run(a, json),
+        Command::Predict(a) => predict::run(a, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),

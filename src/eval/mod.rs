@@ -2,3 +2,4 @@
 
 pub mod biometric;
 pub mod bsds;
+pub mod prediction;

@@ -9,9 +9,22 @@
 use crate::plane::Plane;
 use crate::{Error, Result};
 
+mod block;
+mod estimate;
+mod field;
+mod linear;
+mod method;
+mod pyramid;
 mod repeat;
+mod robust;
+mod wavelet;
 
+pub use block::{BlockMatch, BlockOptions, BlockSearch, BlockSize, MotionVector};
+pub use linear::Linear;
+pub use method::Method;
 pub use repeat::Repeat;
+pub use robust::RobustLoss;
+pub use wavelet::{WaveletOptions, WaveletPredictor, WaveletReport};
 
 /// A predictor of the next grey frame from the frames before it.
 pub trait Predictor {

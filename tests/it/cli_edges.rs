@@ -18,7 +18,7 @@ fn bundled(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
+pub(crate) fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(BIN)
         .args(args)
         .env("RUST_BACKTRACE", "0")
@@ -26,7 +26,7 @@ fn wavegate(args: &[&std::ffi::OsStr]) -> Output {
         .expect("the wavegate binary runs")
 }
 
-fn os(s: &(impl AsRef<std::ffi::OsStr> + ?Sized)) -> &std::ffi::OsStr {
+pub(crate) fn os(s: &(impl AsRef<std::ffi::OsStr> + ?Sized)) -> &std::ffi::OsStr {
     s.as_ref()
 }
 

@@ -6,5 +6,6 @@ mod classical;
 mod cli_edges;
 mod faces;
 mod metrics;
+mod predict;
 mod subspace;
 mod wavelet;
