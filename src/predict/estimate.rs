@@ -57,6 +57,8 @@ pub(crate) struct FitWorkspace {
     h: Vec<[[f32; 3]; 9]>,
     b: Vec<[f32; 2]>,
     delta: Vec<[f32; 2]>,
+    row_vx: Vec<f32>,
+    row_vy: Vec<f32>,
 }
 
 /// Accumulators per cell: 10 corner pairs × 3 entries of JJᵀ, then 4 corners × 2 of J r.
@@ -130,10 +132,11 @@ impl FitWorkspace {
         let inv = 1.0 / (1usize << level) as f32;
         let (mut sum, mut count) = (0.0f64, 0usize);
         for j in 0..h {
-            let ty = self.taps_y[j];
+            field.blend_row(self.taps_y[j], &mut self.row_vx, &mut self.row_vy);
             let row = a.row(j);
             for (i, (&ai, &tx)) in row.iter().zip(&self.taps_x).enumerate() {
-                let (vx, vy) = field.at_taps(tx, ty);
+                let vx = Field::along(&self.row_vx, tx);
+                let vy = Field::along(&self.row_vy, tx);
                 let s = sample3(
                     bands.b,
                     bands.gx,
@@ -313,18 +316,17 @@ impl FitWorkspace {
         }
     }
 
-    /// Absolute residuals per field cell with zero motion and with `field`.
+    /// Absolute residuals per field cell with zero motion and with the field of the last
+    /// iteration of [`FitWorkspace::fit`] (before its final update: the pass is not repeated
+    /// for it), which must have run on this level just before.
     pub(crate) fn cell_errors(
         &mut self,
         a: &Plane<f32>,
         bands: Bands<'_>,
-        level: usize,
         field: &Field,
         out: &mut CellErrors,
     ) {
         let (w, h) = a.dims();
-        self.prepare(w, h, level, field);
-        self.residuals(a, bands, level, field);
         let (cx, cy) = field.cells();
         for v in [&mut out.zero_motion, &mut out.compensated] {
             v.clear();

@@ -84,6 +84,29 @@ impl Field {
         (blend(&self.vx), blend(&self.vy))
     }
 
+    /// The field along node row position `ty` (blended between its two node rows), one
+    /// value per node column, for [`Field::along`] to finish per sample.
+    pub(crate) fn blend_row(&self, ty: Tap, vx: &mut Vec<f32>, vy: &mut Vec<f32>) {
+        let top = ty.cell * self.nx;
+        let bottom = top + self.nx;
+        for (dst, src) in [(vx, &self.vx), (vy, &self.vy)] {
+            dst.clear();
+            dst.extend(
+                src[top..bottom]
+                    .iter()
+                    .zip(&src[bottom..bottom + self.nx])
+                    .map(|(&a, &b)| a + ty.frac * (b - a)),
+            );
+        }
+    }
+
+    /// One component at column position `tx` of a row made by [`Field::blend_row`].
+    #[inline]
+    pub(crate) fn along(row: &[f32], tx: Tap) -> f32 {
+        let a = row[tx.cell];
+        a + tx.frac * (row[tx.cell + 1] - a)
+    }
+
     /// Sets `self` to `coarse` refined to half its spacing over a `width × height` frame.
     pub(crate) fn refine_from(&mut self, coarse: &Field, width: usize, height: usize) {
         self.reset(width, height, coarse.spacing * 0.5);

@@ -27,7 +27,7 @@
 //! matcher's vectors ([`super::MotionVector`] points into t−2: `mv = −v`).
 
 use super::estimate::{Bands, CellErrors, FitSettings, FitWorkspace};
-use super::field::Field;
+use super::field::{Field, Tap};
 use super::pyramid::Pyramid;
 use super::robust::RobustLoss;
 use super::{Predictor, check_history};
@@ -46,17 +46,20 @@ pub struct WaveletOptions {
     /// Node spacing of the field in samples of each level (default 8), so the field's
     /// resolution doubles with each finer level.
     pub node_spacing: usize,
-    /// IRLS iterations on every level (default 3).
+    /// IRLS iterations on every level but the finest (default 2).
     pub iterations: usize,
+    /// IRLS iterations on the finest level, the costly one (default 1; 2 gains about
+    /// 0.2 dB on Foreman for a third more time).
+    pub finest_iterations: usize,
     /// The robust loss (default Lorentzian).
     pub loss: RobustLoss,
     /// Weight of the smoothness between neighbour nodes, relative to the mean data term per
-    /// node (default 0.05).
+    /// node (default 0.01).
     pub smoothness: f32,
     /// A cell is static when its motion is below this many pixels per frame (default 0.25).
     pub min_motion: f32,
     /// A cell is static when the field lowers its residual by less than this fraction
-    /// (default 0.1).
+    /// (default 0.02).
     pub static_margin: f32,
     /// Mean compensated absolute residual, in grey levels, above which the frame is taken
     /// as a scene cut (default 30).
@@ -69,11 +72,12 @@ impl Default for WaveletOptions {
             coarsest_level: 4,
             finest_level: 1,
             node_spacing: 8,
-            iterations: 3,
+            iterations: 2,
+            finest_iterations: 1,
             loss: RobustLoss::Lorentzian,
-            smoothness: 0.05,
+            smoothness: 0.01,
             min_motion: 0.25,
-            static_margin: 0.1,
+            static_margin: 0.02,
             scene_cut: 30.0,
         }
     }
@@ -108,6 +112,7 @@ pub struct WaveletPredictor {
     fit: FitWorkspace,
     errors: CellErrors,
     static_cells: Vec<bool>,
+    taps_x: Vec<Tap>,
     report: WaveletReport,
 }
 
@@ -142,8 +147,13 @@ impl WaveletPredictor {
                 "2 to 64 samples",
             );
         }
-        if !(1..=50).contains(&options.iterations) {
-            return bad("iterations", options.iterations.to_string(), "1 to 50");
+        for (name, n) in [
+            ("iterations", options.iterations),
+            ("finest iterations", options.finest_iterations),
+        ] {
+            if !(1..=50).contains(&n) {
+                return bad(name, n.to_string(), "1 to 50");
+            }
         }
         for (name, v) in [
             ("smoothness", options.smoothness),
@@ -220,12 +230,20 @@ impl WaveletPredictor {
             let (a, _, _) = self.newer.level(level);
             let (b, gx, gy) = self.older.level(level);
             let bands = Bands { b, gx, gy };
+            let settings = FitSettings {
+                iterations: if level == finest {
+                    o.finest_iterations
+                } else {
+                    o.iterations
+                },
+                ..settings
+            };
             self.fit.fit(a, bands, level, &mut self.fine, &settings);
         }
         let (a, _, _) = self.newer.level(finest);
         let (b, gx, gy) = self.older.level(finest);
         self.fit
-            .cell_errors(a, Bands { b, gx, gy }, finest, &self.fine, &mut self.errors);
+            .cell_errors(a, Bands { b, gx, gy }, &self.fine, &mut self.errors);
     }
 }
 
@@ -286,27 +304,42 @@ impl Predictor for WaveletPredictor {
         }
         let statics = self.static_cells.iter().filter(|&&s| s).count();
         self.report.static_fraction = statics as f32 / self.static_cells.len().max(1) as f32;
-        warp(newest, &self.fine, &self.static_cells, out);
+        warp(
+            newest,
+            &self.fine,
+            &self.static_cells,
+            &mut self.taps_x,
+            out,
+        );
         Ok(())
     }
 }
 
 /// `out(p) = src(p − v(p))` bilinear, clamped to the frame; cells marked static copy `src`.
-fn warp(src: &Plane<u8>, field: &Field, static_cells: &[bool], out: &mut Plane<u8>) {
+fn warp(
+    src: &Plane<u8>,
+    field: &Field,
+    static_cells: &[bool],
+    taps_x: &mut Vec<Tap>,
+    out: &mut Plane<u8>,
+) {
     let (w, h) = src.dims();
     let (cx, _) = field.cells();
     let (maxx, maxy) = ((w - 1) as f32, (h - 1) as f32);
     let data = src.data();
+    taps_x.clear();
+    taps_x.extend((0..w).map(|x| field.tap(x as f32, field.nx)));
+    let (mut row_vx, mut row_vy) = (Vec::new(), Vec::new());
     for y in 0..h {
         let ty = field.tap(y as f32, field.ny);
+        field.blend_row(ty, &mut row_vx, &mut row_vy);
         let row = out.row_mut(y);
-        for (x, o) in row.iter_mut().enumerate() {
-            let tx = field.tap(x as f32, field.nx);
+        for ((x, o), &tx) in row.iter_mut().enumerate().zip(taps_x.iter()) {
             if static_cells[ty.cell * cx + tx.cell] {
                 *o = data[y * w + x];
                 continue;
             }
-            let (vx, vy) = field.at_taps(tx, ty);
+            let (vx, vy) = (Field::along(&row_vx, tx), Field::along(&row_vy, tx));
             let sx = (x as f32 - vx).clamp(0.0, maxx);
             let sy = (y as f32 - vy).clamp(0.0, maxy);
             let (x0, y0) = (sx as usize, sy as usize);
@@ -315,7 +348,8 @@ fn warp(src: &Plane<u8>, field: &Field, static_cells: &[bool], out: &mut Plane<u
             let p = |xx: usize, yy: usize| f32::from(data[yy * w + xx]);
             let top = p(x0, y0) + ax * (p(x1, y0) - p(x0, y0));
             let bottom = p(x0, y1) + ax * (p(x1, y1) - p(x0, y1));
-            *o = (top + ay * (bottom - top)).round().clamp(0.0, 255.0) as u8;
+            // Samples are in 0..=255, so the blend is too: +0.5 and truncation round it.
+            *o = (top + ay * (bottom - top) + 0.5) as u8;
         }
     }
 }
