@@ -306,7 +306,11 @@ impl FitWorkspace {
         // A step longer than two samples of this level is not trusted in one go.
         let max_step = 2.0 * (1usize << level) as f32;
         for _ in 0..s.iterations {
-            let sigma = self.residuals(a, bands, level, field).max(s.sigma_min);
+            // A floor above zero keeps the weights finite when every residual is zero.
+            let sigma = self
+                .residuals(a, bands, level, field)
+                .max(s.sigma_min)
+                .max(1e-3);
             self.normal_equations(w, h, field, s.loss, sigma);
             self.solve(field, s);
             for (n, d) in self.delta.iter().enumerate() {

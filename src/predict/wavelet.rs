@@ -53,6 +53,10 @@ pub struct WaveletOptions {
     pub finest_iterations: usize,
     /// The robust loss (default Lorentzian).
     pub loss: RobustLoss,
+    /// Smallest robust scale σ in grey levels (default 12): the scale is 1.25 × the mean
+    /// absolute residual but never below this, so only residuals well beyond the frame's
+    /// noise and aliasing are down-weighted (a small floor lost 0.2 dB on Foreman).
+    pub sigma_min: f32,
     /// Weight of the smoothness between neighbour nodes, relative to the mean data term per
     /// node (default 0.01).
     pub smoothness: f32,
@@ -75,6 +79,7 @@ impl Default for WaveletOptions {
             iterations: 2,
             finest_iterations: 1,
             loss: RobustLoss::Lorentzian,
+            sigma_min: 12.0,
             smoothness: 0.01,
             min_motion: 0.25,
             static_margin: 0.02,
@@ -157,6 +162,7 @@ impl WaveletPredictor {
         }
         for (name, v) in [
             ("smoothness", options.smoothness),
+            ("minimum robust scale", options.sigma_min),
             ("minimum motion", options.min_motion),
             ("static margin", options.static_margin),
             ("scene cut", options.scene_cut),
@@ -216,7 +222,7 @@ impl WaveletPredictor {
             iterations: o.iterations,
             sweeps: 6,
             loss: o.loss,
-            sigma_min: 2.0,
+            sigma_min: o.sigma_min,
             smoothness: o.smoothness,
             damping: 0.05,
         };

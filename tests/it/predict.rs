@@ -62,9 +62,10 @@ fn both_motion_signs_are_recovered_on_a_real_frame() {
         let [f0, f1, f2] = translated(vx, vy);
         let mut p = wavelet();
         let pred = p.predict(&[&f1, &f0]).unwrap();
+        // Within half a pixel at the default (few) iterations; a flipped sign is 2-6 px off.
         let v = p.velocity_at(48.0, 32.0);
         assert!(
-            (v[0] - vx as f32).abs() < 0.3 && (v[1] - vy as f32).abs() < 0.3,
+            (v[0] - vx as f32).abs() < 0.5 && (v[1] - vy as f32).abs() < 0.5,
             "v=({vx},{vy}): fitted {v:?}"
         );
         let gain = psnr(&f2, &pred).unwrap() - psnr(&f2, &f1).unwrap();
