@@ -5,6 +5,8 @@ mod checkpoint;
 mod classical;
 mod cli_edges;
 mod faces;
+mod metrics;
+mod predict;
 mod robot;
 mod scenes;
 mod shared;
