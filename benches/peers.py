@@ -10,6 +10,9 @@ Set-up (once):
 Run from the repository root:
     python3 benches/peers.py [--sizes 640x480,1920x1080] [--repeat 50]
 
+The 1:N table (`--match`, needs `pip install faiss-cpu`) times `wavegate bench match`
+beside FAISS IndexFlatIP, one thread, at 1k, 10k, 100k and 1M templates.
+
 For each size it runs `target/release/wavegate bench edges --size WxH --json
 --save-input FILE`, which times our detectors and transforms (one thread, buffers reused)
 and writes the exact grey input it timed; OpenCV (cv2.setNumThreads(1)) and PyWavelets are
@@ -206,6 +209,59 @@ def markdown(size, ours, peers):
     return "\n".join(lines)
 
 
+def run_match(exe, sizes, dims, top, queries, clock):
+    """`wavegate bench match` beside FAISS IndexFlatIP (exact inner-product scan, one
+    thread) at the same gallery sizes: random unit templates (ours from the binary's fixed
+    seed, FAISS's from NumPy's; a flat scan's time does not depend on the values), top
+    `top`, each query timed alone. Returns the Markdown table."""
+    try:
+        import faiss
+    except ImportError as e:  # pragma: no cover - set-up problem
+        sys.exit(f"peers.py: {e}; run: pip install faiss-cpu (or pass --match '')")
+    faiss.omp_set_num_threads(1)
+    cmd = [exe, "bench", "match", "--json", "--templates", ",".join(map(str, sizes)), "--dims", str(dims),
+           "--top", str(top), "--queries", str(queries), "--clock", clock]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"peers.py: {' '.join(cmd)} failed: {proc.stderr.strip() or proc.stdout.strip()}")
+    ours = {(r["name"], r["templates"]): r for r in json.loads(proc.stdout)}
+    rng = np.random.default_rng(39)
+    lines = [
+        f"#### 1:N search, top {top} of {dims}-dimensional unit templates, one thread "
+        f"(median ms per query; min-max in brackets)",
+        "",
+        "| templates | wavegate scan | wavegate tree | FAISS IndexFlatIP | scan / FAISS (median) | scan / FAISS (min) |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for n in sizes:
+        xb = rng.uniform(-1, 1, size=(n, dims)).astype(np.float32)
+        xb /= np.linalg.norm(xb, axis=1, keepdims=True)
+        index = faiss.IndexFlatIP(dims)
+        index.add(xb)
+        del xb
+        xq = rng.uniform(-1, 1, size=(queries + 3, dims)).astype(np.float32)
+        xq /= np.linalg.norm(xq, axis=1, keepdims=True)
+        now = CLOCKS[clock]
+        for i in range(3):
+            index.search(xq[i:i + 1], top)
+        ms = []
+        for i in range(3, queries + 3):
+            q = xq[i:i + 1]
+            t0 = now()
+            index.search(q, top)
+            ms.append((now() - t0) * 1e3)
+        peer = {"median_ms": statistics.median(ms), "min_ms": min(ms), "max_ms": max(ms)}
+        del index
+        cell = lambda r: f"{fmt(r['median_ms'])} ({fmt(r['min_ms'])}-{fmt(r['max_ms'])})" if r else "—"
+        scan, tree = ours.get(("scan", n)), ours.get(("tree", n))
+        ratio = scan["median_ms"] / peer["median_ms"] if scan else float("nan")
+        ratio_min = scan["min_ms"] / peer["min_ms"] if scan and peer["min_ms"] > 0 else float("nan")
+        lines.append(f"| {n} | {cell(scan)} | {cell(tree)} | {cell(peer)} | {ratio:.2f} | {ratio_min:.2f} |")
+    lines.append("")
+    lines.append(f"(FAISS {faiss.__version__})")
+    return "\n".join(lines)
+
+
 def cpu_model():
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
@@ -228,6 +284,11 @@ def main():
     ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
                     help="wall time, or the thread's CPU time (steadier on a busy machine)")
     ap.add_argument("--json", action="store_true", help="also print all raw timings as JSON")
+    ap.add_argument("--match", default="1000,10000,100000,1000000",
+                    help="gallery sizes of the 1:N table against FAISS ('' to skip)")
+    ap.add_argument("--match-dims", type=int, default=39, help="template length of the 1:N table")
+    ap.add_argument("--match-top", type=int, default=5, help="nearest templates per 1:N query")
+    ap.add_argument("--match-queries", type=int, default=100, help="timed 1:N queries per size")
     args = ap.parse_args()
     if not os.path.exists(args.wavegate):
         sys.exit(f"peers.py: {args.wavegate} not found; run cargo build --release first")
@@ -241,7 +302,7 @@ def main():
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs.")
     print()
     with tempfile.TemporaryDirectory() as tmp:
-        for size in args.sizes.split(","):
+        for size in filter(None, (s.strip() for s in args.sizes.split(","))):
             ours, peers = run_size(
                 args.wavegate, size.strip(), args.repeat, args.warmup, tmp, args.log_sigma, args.canny_sigma,
                 args.clock,
@@ -249,6 +310,10 @@ def main():
             print(markdown(size.strip(), ours, peers))
             print()
             raw[size] = {"wavegate": ours, "peers": {k: v[1] | {"label": v[0]} for k, v in peers.items()}}
+    if args.match:
+        sizes = [int(n) for n in args.match.split(",")]
+        print(run_match(args.wavegate, sizes, args.match_dims, args.match_top, args.match_queries, args.clock))
+        print()
     if args.json:
         print(json.dumps(raw, indent=1))
 

@@ -127,14 +127,14 @@ pub enum Clock {
 
 impl Clock {
     /// A reading in seconds (only differences are meaningful).
-    fn now(self, origin: Instant) -> anyhow::Result<f64> {
+    pub(crate) fn now(self, origin: Instant) -> anyhow::Result<f64> {
         match self {
             Clock::Wall => Ok(origin.elapsed().as_secs_f64()),
             Clock::Cpu => thread_cpu_seconds(),
         }
     }
 
-    fn label(self) -> &'static str {
+    pub(crate) fn label(self) -> &'static str {
         match self {
             Clock::Wall => "wall clock",
             Clock::Cpu => "thread CPU time",
@@ -457,14 +457,14 @@ fn time_case(
 
 /// Median, minimum and maximum of a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Spread {
-    median: f64,
-    min: f64,
-    max: f64,
+pub(crate) struct Spread {
+    pub(crate) median: f64,
+    pub(crate) min: f64,
+    pub(crate) max: f64,
 }
 
 /// Sorts `ms` and summarises it; the median of an even count is the mean of the middle two.
-fn summarise(ms: &mut [f64]) -> Spread {
+pub(crate) fn summarise(ms: &mut [f64]) -> Spread {
     if ms.is_empty() {
         return Spread {
             median: f64::NAN,

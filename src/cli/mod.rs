@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench_edges;
+mod bench_match;
 mod detect;
 mod edges;
 mod enroll;
@@ -69,6 +70,8 @@ pub enum EvalCommand {
 pub enum BenchCommand {
     /// Time every edge detector and wavelet transform on one image.
     Edges(bench_edges::Args),
+    /// Time exact 1:N search (scan and k-d tree) at several gallery sizes.
+    Match(bench_match::Args),
 }
 
 /// Runs the parsed command; `Err` means exit code 2.
@@ -86,5 +89,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
+        Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
     }
 }

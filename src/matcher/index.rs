@@ -16,8 +16,27 @@ use std::num::NonZero;
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 
+use super::scan::{Neighbour, TemplateMatrix};
 use super::{Identification, Match, StaffId, Template};
 use crate::error::{Error, Result};
+
+/// Template length from which [`SearchPath::Auto`] scans the blocked template matrix
+/// instead of querying the k-d tree. Measured with `wavegate bench match` (10k and 100k
+/// templates, top 5; NOTES-speed.md): the scan is faster at every length from 4 up, the tree only at
+/// 1 to 3 coordinates, where its pruning is strongest.
+pub const SCAN_MIN_DIMS: usize = 4;
+
+/// How a 1:N query finds its nearest templates. Both are exact.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SearchPath {
+    /// The scan from [`SCAN_MIN_DIMS`] coordinates up, the tree below.
+    #[default]
+    Auto,
+    /// Score every template in the blocked matrix ([`super::scan`]).
+    Scan,
+    /// The kiddo k-d tree over the leading coordinates, rescored on the full templates.
+    Tree,
+}
 
 /// The tree dimensions available (templates longer than 64 use the first 64 in the tree).
 pub const TREE_DIMS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
@@ -134,6 +153,8 @@ pub struct MatcherIndex {
     lookup: HashMap<StaffId, u32>,
     max_per_staff: usize,
     tree: Option<AnyTree>,
+    /// The same templates, blocked for the vectorised scan.
+    matrix: TemplateMatrix,
 }
 
 fn dot(a: &[f32], b: &[f32]) -> f32 {
@@ -200,6 +221,11 @@ impl MatcherIndex {
         }
         let max_per_staff = staff_templates.iter().map(Vec::len).max().unwrap_or(0);
         let tree = (!owner.is_empty()).then(|| AnyTree::build(&vectors, dim));
+        let matrix = if owner.is_empty() {
+            TemplateMatrix::default()
+        } else {
+            TemplateMatrix::from_rows(&vectors, dim)?
+        };
         Ok(MatcherIndex {
             dim,
             vectors,
@@ -209,6 +235,7 @@ impl MatcherIndex {
             lookup,
             max_per_staff,
             tree,
+            matrix,
         })
     }
 
@@ -252,39 +279,106 @@ impl MatcherIndex {
     /// [`identify`](Self::identify), with an error for a probe of the wrong length, with
     /// non-finite values, or of zero norm.
     pub fn try_identify(&self, probe: &[f32], top: usize) -> Result<Vec<Match>> {
-        let (Some(tree), Some(top)) = (self.tree.as_ref(), NonZero::new(top)) else {
+        self.identify_with(probe, top, SearchPath::Auto)
+    }
+
+    /// [`try_identify`](Self::try_identify) through a chosen [`SearchPath`] (both give the
+    /// same answer; for measurements).
+    pub fn identify_with(&self, probe: &[f32], top: usize, path: SearchPath) -> Result<Vec<Match>> {
+        if self.is_empty() || top == 0 {
             return Ok(Vec::new());
-        };
+        }
         let q = self.check_probe(probe)?;
-        let total = self.owner.len();
-        let top = top.get().min(self.staff.len());
-        // each staff member has at most max_per_staff templates, so this many nearest
-        // templates always cover `top` distinct staff members
-        let mut wanted = (top * self.max_per_staff).clamp(1, total);
+        let top = top.min(self.staff.len());
+        // Each staff member has at most max_per_staff templates, and every template scoring
+        // above the top-th member's best belongs to one of the top members, so this many
+        // nearest templates hold the best template of each of the top members.
+        let wanted = (top * self.max_per_staff).clamp(1, self.len());
         let mut best: HashMap<u32, f32> = HashMap::new();
+        for n in self.nearest_normalised(&q, wanted, path) {
+            let e = best
+                .entry(self.owner[n.template])
+                .or_insert(f32::NEG_INFINITY);
+            if n.score > *e {
+                *e = n.score;
+            }
+        }
+        let mut ranked: Vec<(u32, f32)> = best.into_iter().collect();
+        self.rank(&mut ranked);
+        Ok(self.to_matches(&ranked, top))
+    }
+
+    /// The `k` templates most similar to `probe` (cosine of the normalised vectors), best
+    /// first, ties to the lower template index (the order of [`build`](Self::build)'s list);
+    /// fewer when fewer are enrolled. Errors as [`try_identify`](Self::try_identify).
+    pub fn nearest_templates(
+        &self,
+        probe: &[f32],
+        k: usize,
+        path: SearchPath,
+    ) -> Result<Vec<Neighbour>> {
+        if self.is_empty() || k == 0 {
+            return Ok(Vec::new());
+        }
+        let q = self.check_probe(probe)?;
+        Ok(self.nearest_normalised(&q, k.min(self.len()), path))
+    }
+
+    /// [`nearest_templates`](Self::nearest_templates) of a checked, normalised probe,
+    /// `1 <= k <= len`.
+    fn nearest_normalised(&self, q: &[f32], k: usize, path: SearchPath) -> Vec<Neighbour> {
+        let scan = match path {
+            SearchPath::Auto => self.dim >= SCAN_MIN_DIMS,
+            SearchPath::Scan => true,
+            SearchPath::Tree => false,
+        };
+        match (&self.tree, scan) {
+            (Some(tree), false) => self.tree_nearest(tree, q, k),
+            _ => {
+                let mut out = Vec::with_capacity(k);
+                // The probe has the index's length (check_probe), so this cannot fail; an
+                // error would leave `out` empty, which is still a valid (empty) answer.
+                let _ = self.matrix.nearest_into(q, k, &mut out);
+                out
+            }
+        }
+    }
+
+    /// The exact `k` nearest through the tree: candidates in order of their distance over
+    /// the tree coordinates (a lower bound of the full one), rescored on the full vectors,
+    /// widened until no unseen template can enter the top `k`.
+    fn tree_nearest(&self, tree: &AnyTree, q: &[f32], k: usize) -> Vec<Neighbour> {
+        let total = self.len();
+        // A few more than k, so that the bound (the last candidate's distance) is usually
+        // strictly beyond the k-th and one query suffices.
+        let mut wanted = (2 * k + 8).min(total);
         loop {
-            best.clear();
-            // `wanted` ≥ 1 by the clamp above
+            // wanted ≥ k ≥ 1
             let n = NonZero::new(wanted).unwrap_or(NonZero::<usize>::MIN);
-            let candidates = tree.nearest(&q, n);
-            for &(_, item) in &candidates {
-                let i = item as usize;
-                let score = dot(&q, &self.vectors[i * self.dim..(i + 1) * self.dim]);
-                let e = best.entry(self.owner[i]).or_insert(f32::NEG_INFINITY);
-                if score > *e {
-                    *e = score;
-                }
-            }
-            let mut ranked: Vec<(u32, f32)> = best.iter().map(|(&s, &v)| (s, v)).collect();
-            self.rank(&mut ranked);
-            if wanted >= total {
-                return Ok(self.to_matches(&ranked, top));
-            }
+            let candidates = tree.nearest(q, n);
+            let mut scored: Vec<Neighbour> = candidates
+                .iter()
+                .map(|&(_, item)| {
+                    let i = item as usize;
+                    Neighbour {
+                        template: i,
+                        score: dot(q, &self.vectors[i * self.dim..(i + 1) * self.dim]),
+                    }
+                })
+                .collect();
+            scored.sort_by(|a, b| {
+                b.score
+                    .total_cmp(&a.score)
+                    .then(a.template.cmp(&b.template))
+            });
             // every unseen template has partial distance ≥ bound, so full cosine ≤ 1 − bound/2
             let bound = candidates.last().map_or(0.0, |c| c.0);
             let unseen_best = 1.0 - bound / 2.0;
-            if ranked.len() >= top && ranked[top - 1].1 >= unseen_best + BOUND_SLACK {
-                return Ok(self.to_matches(&ranked, top));
+            if wanted >= total
+                || (scored.len() >= k && scored[k - 1].score >= unseen_best + BOUND_SLACK)
+            {
+                scored.truncate(k);
+                return scored;
             }
             wanted = (wanted * 4).min(total);
         }
@@ -440,12 +534,54 @@ mod tests {
             for _ in 0..40 {
                 let probe: Vec<f32> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
                 for top in [1, 3, 10, 1000] {
-                    let fast = index.identify(&probe, top);
                     let slow = brute_force(&templates, &probe, top);
-                    same_ranking(&fast, &slow);
+                    same_ranking(&index.identify(&probe, top), &slow);
+                    for path in [SearchPath::Scan, SearchPath::Tree] {
+                        let fast = index.identify_with(&probe, top, path).unwrap();
+                        same_ranking(&fast, &slow);
+                    }
                 }
             }
         }
+    }
+
+    #[test]
+    fn nearest_templates_match_brute_force_on_both_paths() {
+        let mut rng = ChaCha8Rng::seed_from_u64(41);
+        for (dim, staff) in [(2, 300), (8, 200), (16, 100), (39, 300)] {
+            let templates = random_templates(staff, 4, dim, 7 + dim as u64);
+            let index = MatcherIndex::build(templates.clone()).unwrap();
+            let unit: Vec<Vec<f32>> = templates
+                .iter()
+                .map(|t| normalised(&t.vector, "t").unwrap())
+                .collect();
+            for _ in 0..20 {
+                let probe: Vec<f32> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let q = normalised(&probe, "probe").unwrap();
+                let mut all: Vec<(usize, f32)> =
+                    unit.iter().map(|v| dot(&q, v)).enumerate().collect();
+                all.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+                for k in [1, 5, 64] {
+                    for path in [SearchPath::Auto, SearchPath::Scan, SearchPath::Tree] {
+                        let got = index.nearest_templates(&probe, k, path).unwrap();
+                        assert_eq!(got.len(), k.min(all.len()));
+                        for (r, (g, w)) in got.iter().zip(&all).enumerate() {
+                            assert!(
+                                (g.score - w.1).abs() < 1e-5,
+                                "{path:?} dim {dim} rank {r}: {g:?} vs {w:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        let empty = MatcherIndex::build(vec![]).unwrap();
+        assert!(
+            empty
+                .nearest_templates(&[1.0], 5, SearchPath::Scan)
+                .unwrap()
+                .is_empty()
+        );
     }
 
     #[test]

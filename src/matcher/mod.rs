@@ -6,12 +6,15 @@
 //! distance the tree uses is `2 − 2·cosine`, so nearest = most similar.
 
 mod index;
+pub mod scan;
 mod staff_id;
+mod timing;
 
 use serde::{Deserialize, Serialize};
 
-pub use index::{MatcherIndex, TREE_DIMS};
+pub use index::{MatcherIndex, SCAN_MIN_DIMS, SearchPath, TREE_DIMS};
 pub use staff_id::{MAX_STAFF_ID_LEN, StaffId};
+pub use timing::SearchTiming;
 
 /// One enrolled template: whose it is and the vector (normalised by the index).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
