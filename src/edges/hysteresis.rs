@@ -114,7 +114,6 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
     } else {
         options.low_ratio.clamp(0.0, 1.0)
     };
-    // Branch-free passes: thinned maps are mostly zeros in unpredictable places.
     let max = finite_max(thinned.data());
     if max <= 0.0 {
         return Thresholds {
@@ -122,30 +121,7 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
             high: f32::INFINITY,
         };
     }
-    // Slot 0 collects the pixels that do not count (zero, negative, NaN, infinite); slot
-    // b + 1 is bin b. Four interleaved tables break the store-to-load chains of runs of
-    // equal bins.
-    let mut tables = vec![[0u32; HISTOGRAM_BINS + 1]; 4];
-    let scale = HISTOGRAM_BINS as f32 / max;
-    let mut chunks = thinned.data().chunks_exact(4);
-    let slot = |v: f32| {
-        let counts = v > 0.0 && v <= max;
-        // v <= max so v · scale <= HISTOGRAM_BINS; the min folds the maximum into the top bin.
-        let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1) + 1;
-        if counts { bin } else { 0 }
-    };
-    for c in &mut chunks {
-        for (table, &v) in tables.iter_mut().zip(c) {
-            table[slot(v)] += 1;
-        }
-    }
-    for &v in chunks.remainder() {
-        tables[0][slot(v)] += 1;
-    }
-    let mut histogram = [0u32; HISTOGRAM_BINS];
-    for (b, h) in histogram.iter_mut().enumerate() {
-        *h = tables.iter().map(|t| t[b + 1]).sum();
-    }
+    let histogram = histogram_of_positive(thinned.data(), max);
     let count: u64 = histogram.iter().map(|&n| u64::from(n)).sum();
     let target = (quantile as f64 * count as f64).ceil().max(1.0) as u64;
     let mut cumulative = 0u64;
@@ -162,6 +138,39 @@ pub fn auto_thresholds_with(thinned: &Plane<f32>, options: &AutoThresholdOptions
         low: ratio * high,
         high,
     }
+}
+
+/// Samples per block of the sparse passes (one bit each in a `u32` mask).
+const BLOCK: usize = 32;
+
+/// A bit per sample of `block` (at most [`BLOCK`] samples) where `test` holds, built
+/// branch-free so that it vectorises (a compare and a mask extraction per vector).
+#[inline(always)]
+fn mask_of(block: &[f32], test: impl Fn(f32) -> bool) -> u32 {
+    block
+        .iter()
+        .enumerate()
+        .fold(0u32, |m, (i, &v)| m | (u32::from(test(v)) << i))
+}
+
+/// The [`HISTOGRAM_BINS`]-bin histogram over `[0, max]` of the samples in `(0, max]`
+/// (`max` positive and finite). Thinned maps are mostly zeros: each block of [`BLOCK`]
+/// samples is tested at once and only its counted samples are visited.
+fn histogram_of_positive(data: &[f32], max: f32) -> [u32; HISTOGRAM_BINS] {
+    let mut histogram = [0u32; HISTOGRAM_BINS];
+    let scale = HISTOGRAM_BINS as f32 / max;
+    for block in data.chunks(BLOCK) {
+        let mut mask = mask_of(block, |v| v > 0.0 && v <= max);
+        while mask != 0 {
+            let v = block[mask.trailing_zeros() as usize];
+            mask &= mask - 1;
+            // 0 < v <= max, so 0 <= v · scale <= HISTOGRAM_BINS; the min folds the maximum
+            // into the top bin.
+            let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1);
+            histogram[bin] += 1;
+        }
+    }
+    histogram
 }
 
 /// The largest finite sample (0 if none is positive), in eight lanes so that it vectorises.
@@ -221,15 +230,15 @@ pub struct HysteresisScratch {
 /// Class of a pixel in the padded map of [`hysteresis_with`].
 const BELOW: u8 = 0;
 const WEAK: u8 = 1;
-const STRONG: u8 = 2;
 const EDGE: u8 = 3;
 
 /// [`hysteresis_into`] with caller-kept scratch buffers (no allocation once warmed up).
 ///
-/// As OpenCV does: one branch-free pass classifies every pixel (below, weak, strong) into a
-/// map with a one-pixel border of "below", so that tracking needs no bounds tests; then every
-/// strong pixel not yet reached starts a depth-first walk over weak and strong 8-neighbours;
-/// a last branch-free pass writes 255 where the walk went.
+/// As OpenCV does: one pass classifies every pixel into a map with a one-pixel border of
+/// "below", so that tracking needs no bounds tests, visiting only the pixels at or above
+/// `low` (tested a block of 32 at a time); strong pixels become edges at once and go on a
+/// stack, from which a depth-first walk turns weak 8-neighbours into edges; a last
+/// branch-free pass writes 255 on the edges.
 pub fn hysteresis_with(
     thinned: &Plane<f32>,
     t: Thresholds,
@@ -247,30 +256,36 @@ pub fn hysteresis_with(
     let classes = &mut scratch.classes;
     classes.clear();
     classes.resize(pw * (h + 2), BELOW);
-    for y in 0..h {
-        let row = &mut classes[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
-        for (c, &v) in row.iter_mut().zip(thinned.row(y)) {
-            let weak = if v >= low { WEAK } else { BELOW };
-            *c = if v >= high { STRONG } else { weak };
-        }
-    }
-    let offsets = [1, pw - 1, pw, pw + 1];
     let stack = &mut scratch.stack;
     stack.clear();
-    for seed in pw..pw * (h + 1) {
-        if classes[seed] != STRONG {
-            continue;
+    // Classify: the map starts all BELOW, and only the (few) pixels at or above `low` are
+    // visited, a block at a time. Strong pixels are edges at once and seed the walk.
+    for y in 0..h {
+        let base = (y + 1) * pw + 1;
+        for (b, block) in thinned.row(y).chunks(BLOCK).enumerate() {
+            let mut mask = mask_of(block, |v| v >= low);
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let i = base + b * BLOCK + k;
+                if block[k] >= high {
+                    classes[i] = EDGE;
+                    stack.push(i);
+                } else {
+                    classes[i] = WEAK;
+                }
+            }
         }
-        classes[seed] = EDGE;
-        stack.push(seed);
-        while let Some(i) = stack.pop() {
-            // The border is BELOW, so i ± offset stays inside the padded map.
-            for off in offsets {
-                for j in [i + off, i - off] {
-                    if classes[j] == WEAK || classes[j] == STRONG {
-                        classes[j] = EDGE;
-                        stack.push(j);
-                    }
+    }
+    // Walk: every weak 8-neighbour of an edge pixel becomes an edge.
+    let offsets = [1, pw - 1, pw, pw + 1];
+    while let Some(i) = stack.pop() {
+        // The border is BELOW, so i ± offset stays inside the padded map.
+        for off in offsets {
+            for j in [i + off, i - off] {
+                if classes[j] == WEAK {
+                    classes[j] = EDGE;
+                    stack.push(j);
                 }
             }
         }
@@ -420,6 +435,42 @@ mod tests {
                 high: 8.0,
             };
             assert_eq!(hysteresis(&s, t), hysteresis_reference(&s, t));
+        }
+    }
+
+    #[test]
+    fn sparse_wide_planes_match_the_reference_across_blocks() {
+        // Mostly zeros, widths that split the 32-sample blocks unevenly, long weak chains.
+        let mut state = 0x51_7cc1_b727_220a_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (w, h) in [(33, 7), (64, 9), (95, 31), (130, 3)] {
+            let s = Plane::from_fn(w, h, |_, _| {
+                let r = next();
+                if r % 5 < 3 {
+                    0.0
+                } else {
+                    (r >> 40) as f32 % 10.0
+                }
+            });
+            let t = Thresholds {
+                low: 2.0,
+                high: 8.5,
+            };
+            assert_eq!(hysteresis(&s, t), hysteresis_reference(&s, t), "{w}x{h}");
+            let mut nonzero: Vec<f32> = s.data().iter().copied().filter(|&v| v > 0.0).collect();
+            nonzero.sort_by(f32::total_cmp);
+            let exact = nonzero[(0.8 * nonzero.len() as f64).ceil() as usize - 1];
+            let auto = auto_thresholds(&s);
+            let bin = nonzero.last().unwrap() / HISTOGRAM_BINS as f32;
+            assert!(
+                auto.high >= exact && auto.high <= exact + bin * 1.01,
+                "{auto:?}"
+            );
         }
     }
 

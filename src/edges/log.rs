@@ -47,6 +47,7 @@ pub struct LogScratch {
     blur: BlurScratch,
     smoothed: Plane<f32>,
     laplacian: Plane<f32>,
+    crossing_rows: CrossingRows,
     map: EdgeMap,
     hysteresis: HysteresisScratch,
 }
@@ -57,6 +58,7 @@ impl Default for LogScratch {
             blur: BlurScratch::default(),
             smoothed: Plane::new(0, 0),
             laplacian: Plane::new(0, 0),
+            crossing_rows: CrossingRows::default(),
             map: EdgeMap::new(0, 0),
             hysteresis: HysteresisScratch::default(),
         }
@@ -74,7 +76,9 @@ impl LogScratch {
         &self.laplacian
     }
 
-    /// The edge map of the last [`LogDetector::detect_into`].
+    /// The edge map of the last [`LogDetector::detect_into`]: its strength is the crossing
+    /// strength; its gradient is all zero (the binary map does not need it, so
+    /// `detect_into` skips it; [`LogDetector::edge_map_into`] computes it).
     pub fn edge_map(&self) -> &EdgeMap {
         &self.map
     }
@@ -110,6 +114,17 @@ impl LogDetector {
     /// The pre-threshold response into `out`: `strength` is the zero-crossing strength, `gx`,
     /// `gy` the central-difference gradient of the smoothed image (normal to the contours).
     pub fn edge_map_into(&self, input: &Plane<u8>, scratch: &mut LogScratch, out: &mut EdgeMap) {
+        self.crossings_into(input, scratch, &mut out.strength);
+        central_gradient_into(&scratch.smoothed, out);
+    }
+
+    /// Smoothing, Laplacian and zero-crossing strength into `strength` (resized).
+    fn crossings_into(
+        &self,
+        input: &Plane<u8>,
+        scratch: &mut LogScratch,
+        strength: &mut Plane<f32>,
+    ) {
         blur_f32_into(
             input,
             &self.kernel,
@@ -117,8 +132,7 @@ impl LogDetector {
             &mut scratch.smoothed,
         );
         laplacian_into(&scratch.smoothed, &mut scratch.laplacian);
-        zero_crossings_into(&scratch.laplacian, &mut out.strength);
-        central_gradient_into(&scratch.smoothed, out);
+        zero_crossings_with(&scratch.laplacian, &mut scratch.crossing_rows, strength);
     }
 
     /// The whole detector into `out` (0/255, resized); returns the thresholds used.
@@ -129,7 +143,11 @@ impl LogDetector {
         out: &mut Plane<u8>,
     ) -> Thresholds {
         let mut map = std::mem::replace(&mut scratch.map, EdgeMap::new(0, 0));
-        self.edge_map_into(input, scratch, &mut map);
+        self.crossings_into(input, scratch, &mut map.strength);
+        // Zero once when the size changes; detect_into never writes the gradient.
+        let (w, h) = input.dims();
+        crate::edges::fit(&mut map.gx, w, h, 0.0);
+        crate::edges::fit(&mut map.gy, w, h, 0.0);
         let thresholds = self.options.thresholds.resolve(&map.strength);
         hysteresis_with(&map.strength, thresholds, &mut scratch.hysteresis, out);
         scratch.map = map;
@@ -200,30 +218,91 @@ pub fn laplacian_into(input: &Plane<f32>, out: &mut Plane<f32>) {
 
 /// Zero-crossing strength of `laplacian` into `out` (resized); see the module docs.
 pub fn zero_crossings_into(laplacian: &Plane<f32>, out: &mut Plane<f32>) {
+    zero_crossings_with(laplacian, &mut CrossingRows::default(), out);
+}
+
+/// Row buffers of [`zero_crossings_with`].
+#[derive(Clone, Debug, Default)]
+pub struct CrossingRows {
+    /// What the pair (x, x + 1) gives to x, and to x + 1.
+    to_left: Vec<f32>,
+    to_right: Vec<f32>,
+    /// What the pair (row y, row y + 1) gives to row y, and to row y + 1.
+    to_upper: Vec<f32>,
+    to_lower: Vec<f32>,
+}
+
+/// The crossing between `a` (first) and `b`: its strength as given to `a` and to `b` (0
+/// when there is none or it goes to the other one). Branch-free, so that loops vectorise.
+#[inline(always)]
+fn crossing(a: f32, b: f32) -> (f32, f32) {
+    // NaN on either side: no crossing (a NaN comparison is false, and so is `crosses`).
+    let crosses = ((a >= 0.0) != (b >= 0.0)) & !a.is_nan() & !b.is_nan();
+    let slope = if crosses { (a - b).abs() } else { 0.0 };
+    let to_a = a.abs() <= b.abs();
+    (
+        if to_a { slope } else { 0.0 },
+        if to_a { 0.0 } else { slope },
+    )
+}
+
+/// [`zero_crossings_into`] with caller-kept row buffers. Row by row: the crossings of the
+/// horizontal pairs of row `y` and of the vertical pairs between rows `y` and `y + 1` are
+/// computed as whole rows (vectorised), then each pixel keeps the largest strength given to
+/// it, which is the same maximum the pairwise definition gives, in any order.
+pub fn zero_crossings_with(laplacian: &Plane<f32>, rows: &mut CrossingRows, out: &mut Plane<f32>) {
     let (w, h) = laplacian.dims();
-    out.reshape(w, h, 0.0);
-    let l = laplacian.data();
-    let o = out.data_mut();
-    let mut give = |p: usize, q: usize| {
-        let (a, b) = (l[p], l[q]);
-        if (a >= 0.0) != (b >= 0.0) && !a.is_nan() && !b.is_nan() {
-            let slope = (a - b).abs();
-            let target = if a.abs() <= b.abs() { p } else { q };
-            if slope > o[target] {
-                o[target] = slope;
-            }
-        }
-    };
+    crate::edges::fit(out, w, h, 0.0);
+    if w == 0 || h == 0 {
+        return;
+    }
+    let CrossingRows {
+        to_left,
+        to_right,
+        to_upper,
+        to_lower,
+    } = rows;
+    to_left.resize(w, 0.0);
+    to_right.resize(w, 0.0);
+    to_upper.resize(w, 0.0);
+    // to_lower holds, on entry to row y, what the pair (y - 1, y) gave to row y.
+    to_lower.clear();
+    to_lower.resize(w, 0.0);
     for y in 0..h {
-        let row = y * w;
-        for x in 0..w {
-            let p = row + x;
-            if x + 1 < w {
-                give(p, p + 1);
+        let cur = laplacian.row(y);
+        for (((l, r), &a), &b) in to_left[..w - 1]
+            .iter_mut()
+            .zip(&mut to_right[1..])
+            .zip(cur)
+            .zip(&cur[1..])
+        {
+            (*l, *r) = crossing(a, b);
+        }
+        to_left[w - 1] = 0.0;
+        to_right[0] = 0.0;
+        let o = out.row_mut(y);
+        // What the pair (y - 1, y) gave to row y, before to_lower is overwritten.
+        o.copy_from_slice(to_lower);
+        if y + 1 < h {
+            let below = laplacian.row(y + 1);
+            for (((u, d), &a), &b) in to_upper
+                .iter_mut()
+                .zip(to_lower.iter_mut())
+                .zip(cur)
+                .zip(below)
+            {
+                (*u, *d) = crossing(a, b);
             }
-            if y + 1 < h {
-                give(p, p + w);
-            }
+        } else {
+            to_upper.fill(0.0);
+        }
+        for (((o, &l), &r), &u) in o
+            .iter_mut()
+            .zip(to_left.iter())
+            .zip(to_right.iter())
+            .zip(to_upper.iter())
+        {
+            *o = o.max(l).max(r).max(u);
         }
     }
 }
