@@ -156,8 +156,15 @@ fn mask_of(block: &[f32], test: impl Fn(f32) -> bool) -> u32 {
 /// The [`HISTOGRAM_BINS`]-bin histogram over `[0, max]` of the samples in `(0, max]`
 /// (`max` positive and finite). Thinned maps are mostly zeros: each block of [`BLOCK`]
 /// samples is tested at once and only its counted samples are visited.
-fn histogram_of_positive(data: &[f32], max: f32) -> [u32; HISTOGRAM_BINS] {
-    let mut histogram = [0u32; HISTOGRAM_BINS];
+fn histogram_of_positive(data: &[f32], max: f32) -> Box<[u32; HISTOGRAM_BINS]> {
+    let mut histogram = Box::new([0u32; HISTOGRAM_BINS]);
+    fill_histogram(data, max, &mut histogram);
+    histogram
+}
+
+dispatch_avx2! {
+    /// The counting pass of [`histogram_of_positive`].
+    fn fill_histogram(data: &[f32], max: f32, histogram: &mut [u32; HISTOGRAM_BINS]) {
     let scale = HISTOGRAM_BINS as f32 / max;
     for block in data.chunks(BLOCK) {
         let mut mask = mask_of(block, |v| v > 0.0 && v <= max);
@@ -170,9 +177,10 @@ fn histogram_of_positive(data: &[f32], max: f32) -> [u32; HISTOGRAM_BINS] {
             histogram[bin] += 1;
         }
     }
-    histogram
+}
 }
 
+dispatch_avx2! {
 /// The largest finite sample (0 if none is positive), in eight lanes so that it vectorises.
 fn finite_max(data: &[f32]) -> f32 {
     let mut lanes = [0.0f32; 8];
@@ -196,6 +204,7 @@ fn finite_max(data: &[f32]) -> f32 {
             |m, &v| if v > m && v < f32::INFINITY { v } else { m },
         )
     }
+}
 }
 
 /// The 0/255 edge map of `thinned` by hysteresis with the thresholds `t`.
@@ -227,6 +236,40 @@ pub struct HysteresisScratch {
     stack: Vec<usize>,
 }
 
+dispatch_avx2! {
+    /// Classifies `thinned` into the padded, all-BELOW `classes` map of
+    /// [`hysteresis_with`]: the (few) pixels at or above `low` are visited a block at a
+    /// time; strong ones become edges at once and go on `stack` (at least `w × h` long).
+    /// Returns how many were pushed.
+    fn classify(
+        thinned: &Plane<f32>,
+        low: f32,
+        high: f32,
+        classes: &mut [u8],
+        stack: &mut [usize],
+    ) -> usize {
+        let pw = thinned.width() + 2;
+        let mut top = 0;
+        for y in 0..thinned.height() {
+            let base = (y + 1) * pw + 1;
+            for (b, block) in thinned.row(y).chunks(BLOCK).enumerate() {
+                let mut mask = mask_of(block, |v| v >= low);
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let i = base + b * BLOCK + k;
+                    // Branch-free: strong and weak pixels mix unpredictably along ridges.
+                    let strong = block[k] >= high;
+                    classes[i] = if strong { EDGE } else { WEAK };
+                    stack[top] = i;
+                    top += usize::from(strong);
+                }
+            }
+        }
+        top
+    }
+}
+
 /// Class of a pixel in the padded map of [`hysteresis_with`].
 const BELOW: u8 = 0;
 const WEAK: u8 = 1;
@@ -256,36 +299,24 @@ pub fn hysteresis_with(
     let classes = &mut scratch.classes;
     classes.clear();
     classes.resize(pw * (h + 2), BELOW);
+    // Every pixel enters the stack at most once (when it becomes an edge).
     let stack = &mut scratch.stack;
-    stack.clear();
-    // Classify: the map starts all BELOW, and only the (few) pixels at or above `low` are
-    // visited, a block at a time. Strong pixels are edges at once and seed the walk.
-    for y in 0..h {
-        let base = (y + 1) * pw + 1;
-        for (b, block) in thinned.row(y).chunks(BLOCK).enumerate() {
-            let mut mask = mask_of(block, |v| v >= low);
-            while mask != 0 {
-                let k = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let i = base + b * BLOCK + k;
-                if block[k] >= high {
-                    classes[i] = EDGE;
-                    stack.push(i);
-                } else {
-                    classes[i] = WEAK;
-                }
-            }
-        }
+    if stack.len() < w * h {
+        stack.resize(w * h, 0);
     }
+    let mut top = classify(thinned, low, high, classes, stack);
     // Walk: every weak 8-neighbour of an edge pixel becomes an edge.
     let offsets = [1, pw - 1, pw, pw + 1];
-    while let Some(i) = stack.pop() {
+    while top > 0 {
+        top -= 1;
+        let i = stack[top];
         // The border is BELOW, so i ± offset stays inside the padded map.
         for off in offsets {
             for j in [i + off, i - off] {
                 if classes[j] == WEAK {
                     classes[j] = EDGE;
-                    stack.push(j);
+                    stack[top] = j;
+                    top += 1;
                 }
             }
         }

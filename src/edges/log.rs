@@ -190,6 +190,11 @@ pub fn log_edge_map(input: &Plane<u8>, options: &LogOptions) -> Result<EdgeMap> 
 
 /// The 5-point Laplacian of `input` with replicated borders, into `out` (resized).
 pub fn laplacian_into(input: &Plane<f32>, out: &mut Plane<f32>) {
+    laplacian_rows(input, out);
+}
+
+dispatch_avx2! {
+    fn laplacian_rows(input: &Plane<f32>, out: &mut Plane<f32>) {
     let (w, h) = input.dims();
     crate::edges::fit(out, w, h, 0.0);
     if w == 0 || h == 0 {
@@ -214,6 +219,7 @@ pub fn laplacian_into(input: &Plane<f32>, out: &mut Plane<f32>) {
             *o += l + r;
         }
     }
+}
 }
 
 /// Zero-crossing strength of `laplacian` into `out` (resized); see the module docs.
@@ -251,6 +257,11 @@ fn crossing(a: f32, b: f32) -> (f32, f32) {
 /// computed as whole rows (vectorised), then each pixel keeps the largest strength given to
 /// it, which is the same maximum the pairwise definition gives, in any order.
 pub fn zero_crossings_with(laplacian: &Plane<f32>, rows: &mut CrossingRows, out: &mut Plane<f32>) {
+    crossings_rows(laplacian, rows, out);
+}
+
+dispatch_avx2! {
+    fn crossings_rows(laplacian: &Plane<f32>, rows: &mut CrossingRows, out: &mut Plane<f32>) {
     let (w, h) = laplacian.dims();
     crate::edges::fit(out, w, h, 0.0);
     if w == 0 || h == 0 {
@@ -305,6 +316,7 @@ pub fn zero_crossings_with(laplacian: &Plane<f32>, rows: &mut CrossingRows, out:
             *o = o.max(l).max(r).max(u);
         }
     }
+}
 }
 
 /// `gx`, `gy` of `out` as half the central differences of `smoothed` (replicated borders).

@@ -5,6 +5,32 @@
 //! orientation is `gy.atan2(gx)`); the binary map is a second step
 //! ([`nms`] thinning, then [`hysteresis`]).
 
+/// Defines `fn $name(args) -> ret { body }` whose body is compiled twice, for AVX2 and for
+/// the build target, and runs the AVX2 copy when the CPU has it (checked at run time). For
+/// the hot loops of the detectors: the default x86-64 target has only SSE2, so the same
+/// loops vectorise over 8 lanes instead of 4 (helpers they call must be `#[inline(always)]`
+/// to be compiled into the AVX2 copy). Both copies run the same operations in the same order,
+/// so they give identical results.
+macro_rules! dispatch_avx2 {
+    ($(#[$meta:meta])* fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+        $(#[$meta])*
+        fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn avx2($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg_attr(target_arch = "x86_64", inline(never))]
+            fn portable($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked on the line above), the only
+                // requirement of the avx2 copy.
+                return unsafe { avx2($($arg),*) };
+            }
+            portable($($arg),*)
+        }
+    };
+}
+
 pub mod canny;
 pub mod gaussian;
 pub mod hysteresis;

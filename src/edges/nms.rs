@@ -82,6 +82,13 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
         interpolated(map, out);
         return;
     }
+    sectors(map, out);
+}
+
+dispatch_avx2! {
+    /// [`NmsMode::Sectors`] on a map of at least 3×3, `out` sized.
+    fn sectors(map: &EdgeMap, out: &mut Plane<f32>) {
+        let (w, h) = map.strength.dims();
     // The frame is 0; every interior pixel is written below.
     out.row_mut(0).fill(0.0);
     out.row_mut(h - 1).fill(0.0);
@@ -124,6 +131,7 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
             o[k] = if keep { v } else { 0.0 };
         }
     }
+}
 }
 
 /// [`NmsMode::Interpolated`] on a map of at least 3×3, `out` already zeroed and sized.

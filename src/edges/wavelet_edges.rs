@@ -199,6 +199,7 @@ pub fn wavelet_edges_into(
     Ok(())
 }
 
+dispatch_avx2! {
 /// Squared magnitudes of one level into the running sums (`first`: assign instead).
 #[inline]
 fn accumulate(first: bool, gx: &[f32], gy: &[f32], ox: &mut [f32], oy: &mut [f32], p: &mut [f32]) {
@@ -220,6 +221,7 @@ fn accumulate(first: bool, gx: &[f32], gy: &[f32], ox: &mut [f32], oy: &mut [f32
         }
     }
 }
+}
 
 /// Cube root for non-negative `x` (bit-trick start, three Newton steps; vectorises).
 #[inline(always)]
@@ -234,11 +236,13 @@ fn cbrt_fast(x: f32) -> f32 {
     y
 }
 
+dispatch_avx2! {
 /// Strength = geometric mean of the level magnitudes; gradient = mean over levels.
 #[inline]
 fn finish(levels: usize, p: &[f32], strength: &mut [f32], gx: &mut [f32], gy: &mut [f32]) {
     let unscale = E_SCALE.recip().sqrt();
     // p is a product of `levels` squared magnitudes: strength = p^(1 / (2 levels)).
+    #[inline(always)]
     fn apply(strength: &mut [f32], p: &[f32], unscale: f32, root: impl Fn(f32) -> f32) {
         for (s, p) in strength.iter_mut().zip(p) {
             *s = unscale * root(*p);
@@ -261,6 +265,7 @@ fn finish(levels: usize, p: &[f32], strength: &mut [f32], gx: &mut [f32], gy: &m
             *g *= inv;
         }
     }
+}
 }
 
 /// Haar: every level from one integral image, row by row, everything fused.
