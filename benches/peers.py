@@ -209,6 +209,58 @@ def markdown(size, ours, peers):
     return "\n".join(lines)
 
 
+# The goal rows of issue 11, timed on several photographs (ours, peer).
+GOAL_PAIRS = [
+    ("wavelet", "cv-sobel-mag16"),
+    ("wavelet-binary", "cv-canny"),
+    ("canny", "cv-canny"),
+    ("log", "cv-log"),
+]
+
+
+def run_images(exe, folder, count, size, repeat, warmup, tmp, log_sigma, canny_sigma, clock):
+    """The goal rows on the first `count` photographs of `folder` (sorted by name), each
+    converted to grey and resized to `size` (OpenCV INTER_AREA), ours with `bench edges
+    --image`, OpenCV on the same file. Returns the Markdown table."""
+    w, h = (int(v) for v in size.split("x"))
+    files = sorted(f for f in os.listdir(folder) if f.lower().endswith((".jpg", ".png")))[:count]
+    if not files:
+        sys.exit(f"peers.py: no .jpg or .png images in {folder}")
+    only = ",".join(sorted({a for a, _ in GOAL_PAIRS}))
+    lines = [
+        f"#### {len(files)} photographs of {folder}, grey, resized to {size}, one thread "
+        f"(median ms, ours / peer)",
+        "",
+        "| image | " + " | ".join(f"`{a}` / {b}" for a, b in GOAL_PAIRS) + " |",
+        "| --- |" + " ---: |" * len(GOAL_PAIRS),
+    ]
+    ratios = {pair: [] for pair in GOAL_PAIRS}
+    for name in files:
+        grey = cv2.imread(os.path.join(folder, name), cv2.IMREAD_GRAYSCALE)
+        if grey is None:
+            sys.exit(f"peers.py: cannot read {os.path.join(folder, name)}")
+        png = os.path.join(tmp, f"photo-{name}.png")
+        cv2.imwrite(png, cv2.resize(grey, (w, h), interpolation=cv2.INTER_AREA))
+        cmd = [exe, "bench", "edges", "--image", png, "--repeat", str(repeat), "--json", "--clock", clock,
+               "--only", only]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            sys.exit(f"peers.py: {' '.join(cmd)} failed: {proc.stderr.strip() or proc.stdout.strip()}")
+        ours = {row["name"]: row for row in json.loads(proc.stdout)}
+        img = cv2.imread(png, cv2.IMREAD_GRAYSCALE)
+        cases = opencv_cases(img, log_sigma, canny_sigma)
+        peers = {b: timed(cases[b][1], repeat, warmup, clock) for b in {b for _, b in GOAL_PAIRS}}
+        cells = []
+        for a, b in GOAL_PAIRS:
+            r = ours[a]["median_ms"] / peers[b]["median_ms"]
+            ratios[(a, b)].append(r)
+            cells.append(f"{fmt(ours[a]['median_ms'])} / {fmt(peers[b]['median_ms'])} = {r:.2f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines.append("| ratio range | " + " | ".join(
+        f"{min(ratios[p]):.2f}-{max(ratios[p]):.2f}" for p in GOAL_PAIRS) + " |")
+    return "\n".join(lines)
+
+
 def run_match(exe, sizes, dims, top, queries, clock):
     """`wavegate bench match` beside FAISS IndexFlatIP (exact inner-product scan, one
     thread) at the same gallery sizes: random unit templates (ours from the binary's fixed
@@ -284,6 +336,10 @@ def main():
     ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
                     help="wall time, or the thread's CPU time (steadier on a busy machine)")
     ap.add_argument("--json", action="store_true", help="also print all raw timings as JSON")
+    ap.add_argument("--photos", default=os.path.join(ROOT, "..", "shared", "data", "bsds500", "images", "val"),
+                    help="folder of photographs for the per-image goal table ('' to skip)")
+    ap.add_argument("--photos-count", type=int, default=5, help="how many of them (first by name)")
+    ap.add_argument("--photos-size", default="640x480", help="size they are resized to")
     ap.add_argument("--match", default="1000,10000,100000,1000000",
                     help="gallery sizes of the 1:N table against FAISS ('' to skip)")
     ap.add_argument("--match-dims", type=int, default=39, help="template length of the 1:N table")
@@ -310,6 +366,12 @@ def main():
             print(markdown(size.strip(), ours, peers))
             print()
             raw[size] = {"wavegate": ours, "peers": {k: v[1] | {"label": v[0]} for k, v in peers.items()}}
+        if args.photos:
+            if not os.path.isdir(args.photos):
+                sys.exit(f"peers.py: {args.photos} is not a folder of photographs (pass --photos '' to skip)")
+            print(run_images(args.wavegate, args.photos, args.photos_count, args.photos_size, args.repeat,
+                             args.warmup, tmp, args.log_sigma, args.canny_sigma, args.clock))
+            print()
     if args.match:
         sizes = [int(n) for n in args.match.split(",")]
         print(run_match(args.wavegate, sizes, args.match_dims, args.match_top, args.match_queries, args.clock))
