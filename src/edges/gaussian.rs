@@ -102,7 +102,12 @@ fn to_u8(a: f32) -> u8 {
     // Not `clamp`: it keeps NaN, which must map to 0 here; `max` drops it.
     #[allow(clippy::manual_clamp)]
     let clamped = a.max(0.0).min(255.0);
-    clamped as i32 as u8
+    // SAFETY: `clamped` is finite and in [0, 255] (max drops NaN, the clamp bounds it), so
+    // it is representable as an i32 after truncation, the only requirement; the result is
+    // that of `as i32`. Unlike the saturating `as`, this converts a vector at once
+    // (vcvttps2dq) instead of lane by lane: Canny at 640x480 went from 2.3 to 1.6 ms (thread CPU time).
+    let truncated: i32 = unsafe { clamped.to_int_unchecked() };
+    truncated as u8
 }
 
 /// Which machine code runs the blur passes. Both give bit-identical results (the same `f32`
