@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use std::hint::black_box;
+use wavegate::matcher::scan::{Neighbour, ScanCode, TemplateMatrix};
 use wavegate::matcher::{MatcherIndex, SearchPath, SearchTiming, StaffId, Template};
 
 use super::bench_edges::{Clock, summarise};
@@ -47,7 +48,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value = "100")]
     pub queries: NonZeroUsize,
 
-    /// Search paths to time (comma-separated: scan, tree).
+    /// Search paths to time (comma-separated: scan, tree, scan-portable).
     #[arg(
         long,
         value_name = "PATH,...",
@@ -73,6 +74,8 @@ pub enum PathName {
     Scan,
     /// The kiddo k-d tree with exact rescoring.
     Tree,
+    /// The scan compiled for the build target only (no AVX2): measures the AVX2 gain.
+    ScanPortable,
 }
 
 impl PathName {
@@ -80,14 +83,31 @@ impl PathName {
         match self {
             PathName::Scan => "scan",
             PathName::Tree => "tree",
+            PathName::ScanPortable => "scan-portable",
         }
     }
+}
 
-    fn path(self) -> SearchPath {
+/// What one timed query runs.
+enum Searcher<'a> {
+    /// Through the index, on a search path.
+    Index(&'a MatcherIndex, SearchPath),
+    /// The portable scan over a matrix of the same (normalised) templates.
+    Portable(&'a TemplateMatrix),
+}
+
+impl Searcher<'_> {
+    fn search(&self, probe: &[f32], k: usize, out: &mut Vec<Neighbour>) -> anyhow::Result<()> {
         match self {
-            PathName::Scan => SearchPath::Scan,
-            PathName::Tree => SearchPath::Tree,
+            Searcher::Index(index, path) => *out = index.nearest_templates(probe, k, *path)?,
+            Searcher::Portable(matrix) => {
+                // The index normalises probes; do the same so that the work is equal.
+                let norm = probe.iter().map(|v| v * v).sum::<f32>().sqrt();
+                let q: Vec<f32> = probe.iter().map(|v| v / norm).collect();
+                matrix.nearest_with(&q, k, ScanCode::Portable, out)?;
+            }
         }
+        Ok(())
     }
 }
 
@@ -142,7 +162,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         .context("cannot write to stdout")?;
         writeln!(
             stdout,
-            "  {:<6} {:>10} {:>6} {:>10} {:>10} {:>10}",
+            "  {:<13} {:>10} {:>6} {:>10} {:>10} {:>10}",
             "path", "templates", "dims", "median ms", "min ms", "max ms"
         )
         .context("cannot write to stdout")?;
@@ -156,17 +176,37 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 vector: rng.vector(dims),
             })
             .collect();
+        let portable = if args.paths.contains(&PathName::ScanPortable) {
+            let rows: Vec<f32> = templates
+                .iter()
+                .flat_map(|t| {
+                    let norm = t.vector.iter().map(|v| v * v).sum::<f32>().sqrt();
+                    t.vector.iter().map(move |v| v / norm)
+                })
+                .collect();
+            Some(TemplateMatrix::from_rows(&rows, dims)?)
+        } else {
+            None
+        };
         let index = MatcherIndex::build(templates).context("cannot index the templates")?;
         let probes: Vec<Vec<f32>> = (0..args.queries.get() + WARMUP)
             .map(|_| rng.vector(dims))
             .collect();
         check_paths_agree(&index, &probes, k)?;
         for &p in &args.paths {
-            let t = time_path(&index, &probes, k, p, args.clock)?;
+            let searcher = match (p, &portable) {
+                (PathName::Scan, _) => Searcher::Index(&index, SearchPath::Scan),
+                (PathName::Tree, _) => Searcher::Index(&index, SearchPath::Tree),
+                (PathName::ScanPortable, Some(m)) => Searcher::Portable(m),
+                (PathName::ScanPortable, None) => {
+                    anyhow::bail!("internal error: the portable matrix was not built (a bug)")
+                }
+            };
+            let t = time_path(&searcher, index.len(), dims, &probes, k, p, args.clock)?;
             if !json {
                 writeln!(
                     stdout,
-                    "  {:<6} {:>10} {:>6} {:>10.4} {:>10.4} {:>10.4}",
+                    "  {:<13} {:>10} {:>6} {:>10.4} {:>10.4} {:>10.4}",
                     t.name, t.templates, t.dims, t.median_ms, t.min_ms, t.max_ms
                 )
                 .context("cannot write to stdout")?;
@@ -200,30 +240,35 @@ fn check_paths_agree(index: &MatcherIndex, probes: &[Vec<f32>], k: usize) -> any
     Ok(())
 }
 
-/// Times every probe after the warm-up ones through `path`.
+/// Times every probe after the warm-up ones through `searcher`.
 fn time_path(
-    index: &MatcherIndex,
+    searcher: &Searcher<'_>,
+    templates: usize,
+    dims: usize,
     probes: &[Vec<f32>],
     k: usize,
     path: PathName,
     clock: Clock,
 ) -> anyhow::Result<SearchTiming> {
+    let mut out = Vec::with_capacity(k);
     for probe in &probes[..WARMUP] {
-        black_box(index.nearest_templates(probe, k, path.path())?);
+        searcher.search(probe, k, &mut out)?;
+        black_box(&out);
     }
     let origin = Instant::now();
     let mut ms = Vec::with_capacity(probes.len() - WARMUP);
     for probe in &probes[WARMUP..] {
         let start = clock.now(origin)?;
-        black_box(index.nearest_templates(black_box(probe), k, path.path())?);
+        searcher.search(black_box(probe), k, &mut out)?;
+        black_box(&out);
         ms.push((clock.now(origin)? - start) * 1e3);
     }
     let s = summarise(&mut ms);
     let round = |v: f64| (v * 1e5).round() / 1e5;
     Ok(SearchTiming {
         name: path.name(),
-        templates: index.len(),
-        dims: index.dim(),
+        templates,
+        dims,
         median_ms: round(s.median),
         min_ms: round(s.min),
         max_ms: round(s.max),
@@ -258,8 +303,21 @@ mod tests {
             .map(|i| SplitMix(900 + i as u64).vector(6))
             .collect();
         check_paths_agree(&index, &probes, 5).unwrap();
-        for p in [PathName::Scan, PathName::Tree] {
-            let t = time_path(&index, &probes, 5, p, Clock::Wall).unwrap();
+        for (p, path) in [
+            (PathName::Scan, SearchPath::Scan),
+            (PathName::Tree, SearchPath::Tree),
+        ] {
+            let searcher = Searcher::Index(&index, path);
+            let t = time_path(
+                &searcher,
+                index.len(),
+                index.dim(),
+                &probes,
+                5,
+                p,
+                Clock::Wall,
+            )
+            .unwrap();
             assert_eq!((t.name, t.templates, t.dims), (p.name(), 200, 6));
             assert!(t.min_ms <= t.median_ms && t.median_ms <= t.max_ms);
         }

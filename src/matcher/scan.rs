@@ -149,8 +149,9 @@ impl TemplateMatrix {
         if use_avx2(code) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: use_avx2 checked at run time that this CPU has AVX2 and FMA, the only
-            // requirement of scan_avx2. Measured gain over the portable loop: about 3x at
-            // 10k templates of 39 dimensions (NOTES-speed.md).
+            // requirement of scan_avx2. Measured gain over the portable loop (`wavegate
+            // bench match --paths scan,scan-portable`, CPU time): 1.75x at 10k templates of
+            // 39 dimensions (0.020 against 0.035 ms), none at 100k (memory bound).
             unsafe {
                 scan_avx2(self, probe, &mut top)
             };
