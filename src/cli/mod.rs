@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench_edges;
+mod bench_match;
 mod bench_robot;
 mod detect;
 mod edges;
@@ -82,6 +83,8 @@ pub enum BenchCommand {
     Edges(bench_edges::Args),
     /// Time the distance transform, the obstacle step and the force (single thread).
     Robot(bench_robot::Args),
+    /// Time exact 1:N search (scan and k-d tree) at several gallery sizes.
+    Match(bench_match::Args),
 }
 
 /// Runs the parsed command; `Err` means exit code 2.
@@ -103,5 +106,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
         Command::Bench(BenchCommand::Robot(a)) => bench_robot::run(a, json),
         Command::Obstacles(a) => obstacles::run(a, json),
+        Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
     }
 }
