@@ -32,6 +32,7 @@ pub mod matcher;
 pub mod metrics;
 pub mod plane;
 pub mod predict;
+pub mod robot;
 pub mod subspace;
 pub mod wavelet;
 

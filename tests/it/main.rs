@@ -6,5 +6,6 @@ mod classical;
 mod cli_edges;
 mod faces;
 mod shared;
+mod robot;
 mod subspace;
 mod wavelet;
