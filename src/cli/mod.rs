@@ -15,6 +15,7 @@ mod gallery_cmd;
 mod identify;
 mod lines;
 mod obstacles;
+mod predict;
 mod verify;
 mod wavelet;
 
@@ -53,6 +54,8 @@ pub enum Command {
     Wavelet(wavelet::Args),
     /// Robot clearance, distance matrix, polar scan and joystick force from the edges.
     Obstacles(obstacles::Args),
+    /// Predict each frame of a sequence from the ones before it and score every predictor.
+    Predict(predict::Args),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -89,6 +92,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Lines(a) => lines::run(a, json),
         Command::Edges(a) => edges::run(a, json),
         Command::Wavelet(a) => wavelet::run(a, json),
+        Command::Predict(a) => predict::run(a, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),

@@ -7,5 +7,7 @@ mod cli_edges;
 mod faces;
 mod shared;
 mod robot;
+mod metrics;
+mod predict;
 mod subspace;
 mod wavelet;
