@@ -34,6 +34,7 @@ pub mod plane;
 pub mod predict;
 pub mod robot;
 pub mod subspace;
+pub mod teleop;
 pub mod wavelet;
 
 pub use edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges, wavelet_edges_into};

@@ -16,6 +16,7 @@ mod identify;
 mod lines;
 mod obstacles;
 mod predict;
+mod teleop;
 mod verify;
 mod wavelet;
 
@@ -56,6 +57,9 @@ pub enum Command {
     Obstacles(obstacles::Args),
     /// Predict each frame of a sequence from the ones before it and score every predictor.
     Predict(predict::Args),
+    /// The teleoperation video link: send, relay (lossy) and view (concealing) RTP video.
+    #[command(subcommand)]
+    Teleop(teleop::Command),
     /// Measure accuracy on real datasets (BSDS500 edges, AT&T / Yale faces).
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -93,6 +97,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Edges(a) => edges::run(a, json),
         Command::Wavelet(a) => wavelet::run(a, json),
         Command::Predict(a) => predict::run(a, json),
+        Command::Teleop(c) => teleop::run(c, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),

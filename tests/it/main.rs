@@ -10,4 +10,5 @@ mod robot;
 mod metrics;
 mod predict;
 mod subspace;
+mod teleop;
 mod wavelet;
