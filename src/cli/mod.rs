@@ -12,6 +12,7 @@ mod enroll;
 mod eval_edges;
 mod eval_faces;
 mod gallery_cmd;
+mod hri;
 mod identify;
 mod lines;
 mod obstacles;
@@ -55,6 +56,8 @@ pub enum Command {
     Wavelet(wavelet::Args),
     /// Robot clearance, distance matrix, polar scan and joystick force from the edges.
     Obstacles(obstacles::Args),
+    /// The human-robot interaction loop: who stands in front, clearance and force, per frame.
+    Hri(hri::Args),
     /// Predict each frame of a sequence from the ones before it and score every predictor.
     Predict(predict::Args),
     /// The teleoperation video link: send, relay (lossy) and view (concealing) RTP video.
@@ -103,5 +106,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
         Command::Bench(BenchCommand::Robot(a)) => bench_robot::run(a, json),
         Command::Obstacles(a) => obstacles::run(a, json),
+        Command::Hri(a) => hri::run(a, json),
     }
 }

@@ -410,6 +410,25 @@ impl Checkpoint {
     /// [`AuditPolicy`]) before returning it.
     pub fn identify(&mut self, probe: &Probe<'_>, top: NonZeroUsize) -> Result<IdentifyOutcome> {
         let out = self.decide_identify(probe, top)?;
+        self.record_identify(probe, &out)?;
+        Ok(out)
+    }
+
+    /// Decides like [`Checkpoint::identify`] but records nothing: for a caller that acts on
+    /// a decision made over several frames (the HRI loop smooths the per-frame answers) and
+    /// records that decision with [`Checkpoint::record_identify`]. Every decision acted on
+    /// must be recorded.
+    pub fn identify_unrecorded(
+        &mut self,
+        probe: &Probe<'_>,
+        top: NonZeroUsize,
+    ) -> Result<IdentifyOutcome> {
+        self.decide_identify(probe, top)
+    }
+
+    /// Records an identification decision in the audit log (per the [`AuditPolicy`]):
+    /// `out` is the decision the caller acts on, `probe` the frame it was made at.
+    pub fn record_identify(&mut self, probe: &Probe<'_>, out: &IdentifyOutcome) -> Result<()> {
         let key = DecisionKey {
             command: "identify",
             claim: None,
@@ -431,8 +450,7 @@ impl Checkpoint {
             image_sha256: out.image_sha256.clone(),
             image: probe.source.to_string(),
             gallery_version: out.gallery_version,
-        })?;
-        Ok(out)
+        })
     }
 
     fn decide_identify(&mut self, probe: &Probe<'_>, top: NonZeroUsize) -> Result<IdentifyOutcome> {

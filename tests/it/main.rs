@@ -5,6 +5,7 @@ mod checkpoint;
 mod classical;
 mod cli_edges;
 mod faces;
+mod hri;
 mod metrics;
 mod predict;
 mod robot;

@@ -8,8 +8,8 @@ use imageproc::drawing::{draw_filled_rect_mut, draw_line_segment_mut};
 use imageproc::rect::Rect;
 
 use super::OperatingPoint;
-use super::font::{draw_text, text_width};
 use crate::error::{Error, Result};
+use crate::font::{draw_text, text_width};
 
 /// Lowest rate on the axes (0.01%); smaller rates, zero included, are drawn on the edge.
 pub const DET_MIN_RATE: f64 = 1e-4;

@@ -3,7 +3,6 @@
 
 pub mod det_png;
 pub mod faces;
-mod font;
 
 pub use crate::metrics::biometric::*;
 pub use det_png::write_det_png;

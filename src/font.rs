@@ -59,12 +59,12 @@ fn glyph(c: char) -> [u8; 7] {
 }
 
 /// Width in pixels of `text` drawn at `scale`.
-pub(super) fn text_width(text: &str, scale: u32) -> u32 {
+pub(crate) fn text_width(text: &str, scale: u32) -> u32 {
     text.chars().count() as u32 * 6 * scale
 }
 
 /// Draws `text` with its top-left corner at `(x, y)`; pixels off the image are skipped.
-pub(super) fn draw_text(
+pub(crate) fn draw_text(
     img: &mut RgbImage,
     x: i64,
     y: i64,

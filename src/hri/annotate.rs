@@ -1,0 +1,104 @@
+//! The annotated HRI frame, for an operator following a recorded sequence from the pictures
+//! alone: the camera frame in grey with the obstacle edges in red, the face box with the
+//! smoothed name (green when identified, amber when the face is not recognised), the robot's
+//! footprint, the nearest obstacle point, the force arrow, and a status line (frame number,
+//! real / concealed / predicted, clearance, force).
+
+use image::{Rgb, RgbImage};
+use imageproc::drawing::{draw_hollow_rect_mut, draw_line_segment_mut};
+use imageproc::rect::Rect;
+
+use crate::font::draw_text;
+use crate::hri::{HriFrame, Shown};
+use crate::plane::Plane;
+use crate::robot::picture::{draw_footprint, draw_force_arrow};
+use crate::robot::step::ObstacleStep;
+
+const EDGE: Rgb<u8> = Rgb([230, 40, 40]);
+const KNOWN: Rgb<u8> = Rgb([40, 220, 60]);
+const UNKNOWN: Rgb<u8> = Rgb([250, 180, 30]);
+const NEAREST: Rgb<u8> = Rgb([255, 0, 255]);
+const STATUS_BG: Rgb<u8> = Rgb([0, 0, 0]);
+const STATUS: Rgb<u8> = Rgb([255, 255, 255]);
+const SHOWN_NOT_REAL: Rgb<u8> = Rgb([255, 120, 0]);
+
+/// Draws one HRI frame (see the module): `frame` the grey picture shown, `mask` the obstacle
+/// mask of the step (nonzero = obstacle edge, same size; another size is not drawn),
+/// `step` the prepared obstacle step (footprint and force scale), `out` the step's result.
+pub fn annotate(
+    frame: &Plane<u8>,
+    mask: &Plane<u8>,
+    step: &ObstacleStep,
+    out: &HriFrame,
+) -> RgbImage {
+    let (w, h) = frame.dims();
+    let mut img = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let v = frame.get(x as usize, y as usize);
+        Rgb([v, v, v])
+    });
+    if mask.dims() == frame.dims() {
+        for (i, &m) in mask.data().iter().enumerate() {
+            if m != 0 {
+                img.put_pixel((i % w) as u32, (i / w) as u32, EDGE);
+            }
+        }
+    }
+    if let Some(face) = out.face {
+        let colour = if out.person.is_some() { KNOWN } else { UNKNOWN };
+        if face.width > 0 && face.height > 0 {
+            let rect = Rect::at(face.x as i32, face.y as i32).of_size(face.width, face.height);
+            draw_hollow_rect_mut(&mut img, rect, colour);
+            let inner = Rect::at(face.x as i32 + 1, face.y as i32 + 1).of_size(
+                face.width.saturating_sub(2).max(1),
+                face.height.saturating_sub(2).max(1),
+            );
+            draw_hollow_rect_mut(&mut img, inner, colour);
+        }
+        let label = match &out.person {
+            Some(p) => format!("{} {:.2}", p.name, p.score),
+            None => "UNKNOWN".to_string(),
+        };
+        let y = i64::from(face.y) - 18;
+        draw_text(&mut img, i64::from(face.x), y.max(0), &label, 2, colour);
+    }
+    let footprint = step.robot().footprint_cells();
+    draw_footprint(&mut img, footprint);
+    let centre = footprint.centre();
+    if let Some(n) = out.nearest {
+        draw_line_segment_mut(&mut img, (centre.x, centre.y), (n.x, n.y), NEAREST);
+    }
+    let max_force = step.options().force.max;
+    let length = 0.25 * w.min(h) as f32;
+    draw_force_arrow(&mut img, centre, out.force, max_force, length);
+    draw_status(&mut img, out);
+    img
+}
+
+fn draw_status(img: &mut RgbImage, out: &HriFrame) {
+    let shown = match out.shown {
+        Shown::Real => "REAL".to_string(),
+        Shown::Concealed => format!("CONCEALED {} LINES", out.concealed_lines),
+        Shown::Predicted => "PREDICTED".to_string(),
+    };
+    let clearance = out
+        .clearance
+        .map_or_else(|| "NONE".to_string(), |c| format!("{c:.0} PX"));
+    let text = format!(
+        "FRAME {}  {}  CLEARANCE {}  FORCE {:.2}",
+        out.frame, shown, clearance, out.force.magnitude
+    );
+    let scale = if img.width() >= 480 { 2 } else { 1 };
+    let bar = 9 * scale + 2;
+    let width = img.width();
+    for y in 0..bar.min(img.height()) {
+        for x in 0..width {
+            img.put_pixel(x, y, STATUS_BG);
+        }
+    }
+    let colour = if out.shown == Shown::Real {
+        STATUS
+    } else {
+        SHOWN_NOT_REAL
+    };
+    draw_text(img, 2, 2, &text, scale, colour);
+}

@@ -1,0 +1,237 @@
+//! The HRI loop end to end on a recorded sequence: a staff member (a Yale subject, enrolled
+//! from whole frames in a temporary gallery) walks into view and out of it while an
+//! obstacle approaches the robot. The identity appears, survives one corrupted frame,
+//! disappears; the audit log gets a line only on each change; the force rises as the
+//! obstacle comes closer. Also the refusals (cropped gallery, bad --robot) and `-o`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use wavegate::Plane;
+use wavegate::imageio::{Limits, read_grey, write_png_grey};
+
+use crate::cli_edges::{assert_one_line_error, os, wavegate};
+use crate::shared::shared_data;
+
+const KEY: &str = "demo-key-not-secret";
+const W: usize = 640;
+const H: usize = 480;
+/// Frames 2..=9 show the face; frame 6 lost most of its face rows on the link.
+const FRAMES: usize = 14;
+const FACE_IN: std::ops::RangeInclusive<usize> = 2..=9;
+const CORRUPTED: usize = 6;
+
+fn yale(name: &str) -> PathBuf {
+    shared_data(&format!("yalefaces/{name}.png"))
+}
+
+/// A whole-frame gallery of four Yale subjects (four images each) at a target FMR of 5 %.
+fn gallery(dir: &Path) -> PathBuf {
+    let g = dir.join("staff");
+    for s in ["02", "05", "07", "09"] {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_wavegate"));
+        cmd.env("WAVEGATE_KEY", KEY)
+            .args(["enroll", "--fmr", "0.05", "--gallery"])
+            .arg(&g)
+            .args(["--id", &format!("yale{s}"), "--name", &format!("Yale {s}")]);
+        for c in ["normal", "happy", "sad", "sleepy"] {
+            cmd.arg(yale(&format!("subject{s}.{c}")));
+        }
+        let out = cmd.output().expect("the wavegate binary runs");
+        assert!(
+            out.status.success(),
+            "enrol: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    g
+}
+
+/// The sequence: a flat background, the (not enrolled) Yale frame of subject 02 pasted at
+/// a moving position in frames 2..=9 (its face rows flattened to the background grey in frame 6, as after a burst of
+/// lost packets), and a bright block whose left edge approaches the robot at (80, 440).
+fn sequence(dir: &Path) -> PathBuf {
+    let face = read_grey(yale("subject02.surprised"), &Limits::default()).unwrap();
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    for k in 0..FRAMES {
+        let block_x = 300 - 13 * k;
+        let mut f = Plane::from_fn(
+            W,
+            H,
+            |x, y| if y >= 380 && x >= block_x { 255u8 } else { 40 },
+        );
+        if FACE_IN.contains(&k) {
+            let x0 = 330 - 10 * (k - 2);
+            for y in 0..face.height() {
+                for x in 0..face.width() {
+                    let blank = k == CORRUPTED && (40..200).contains(&y);
+                    f.set(x0 + x, y, if blank { 40 } else { face.get(x, y) });
+                }
+            }
+        }
+        write_png_grey(frames.join(format!("f{k:03}.png")), &f).unwrap();
+    }
+    frames
+}
+
+fn hri(
+    gallery: &Path,
+    frames: &Path,
+    audit: &Path,
+    extra: &[&std::ffi::OsStr],
+) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .env("WAVEGATE_KEY", KEY)
+        .args(["--json", "hri", "--robot", "80,440,20", "--gallery"])
+        .arg(gallery)
+        .arg("--frames")
+        .arg(frames)
+        .arg("--audit")
+        .arg(audit)
+        .args(extra)
+        .output()
+        .expect("the wavegate binary runs")
+}
+
+#[test]
+fn a_staff_member_walks_in_and_out_while_an_obstacle_approaches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = gallery(tmp.path());
+    let frames = sequence(tmp.path());
+    let audit = tmp.path().join("audit.log");
+    let pictures = tmp.path().join("annotated");
+    let out = hri(&g, &frames, &audit, &[os("-o"), pictures.as_os_str()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "hri: {stderr}");
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    assert_eq!(lines.len(), FRAMES);
+
+    // Per frame: the raw answer, then the smoothed person.
+    let raw: Vec<Option<String>> = lines
+        .iter()
+        .map(|l| l["frame_identity"]["staff_id"].as_str().map(str::to_string))
+        .collect();
+    let person: Vec<Option<String>> = lines
+        .iter()
+        .map(|l| l["person"]["staff_id"].as_str().map(str::to_string))
+        .collect();
+    for (k, l) in lines.iter().enumerate() {
+        assert_eq!(l["frame"], k as u64);
+        assert_eq!(l["shown"], "real");
+        for field in ["faces_found", "force", "clearance", "ms", "person"] {
+            assert!(l.get(field).is_some(), "frame {k} lacks {field}: {l}");
+        }
+        let expect_face = FACE_IN.contains(&k) && k != CORRUPTED;
+        assert_eq!(
+            l["faces_found"].as_u64().unwrap() > 0,
+            expect_face,
+            "frame {k}: {l}"
+        );
+    }
+    let yale02 = Some("yale02".to_string());
+    for k in FACE_IN.filter(|&k| k != CORRUPTED) {
+        assert_eq!(
+            raw[k], yale02,
+            "frame {k} alone should identify yale02: {}",
+            lines[k]
+        );
+    }
+    assert_eq!(raw[CORRUPTED], None);
+    // Window 5, 3 votes: appears on the third matching frame (4), holds through the
+    // corrupted frame 6 and while 3 of the last 5 frames matched (up to 11), then gone.
+    let expected: Vec<Option<String>> = (0..FRAMES)
+        .map(|k| (4..=11).contains(&k).then(|| yale02.clone()).flatten())
+        .collect();
+    assert_eq!(person, expected);
+    assert_eq!(lines[5]["person"]["name"], "Yale 02");
+    assert_eq!(lines[5]["person"]["decision"], "identified");
+
+    // The audit log: one line per change of the smoothed answer (nobody, yale02, nobody).
+    let log = std::fs::read_to_string(&audit).unwrap();
+    let records: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let decisions: Vec<(String, Option<String>, String)> = records
+        .iter()
+        .map(|r| {
+            (
+                r["decision"].as_str().unwrap().to_string(),
+                r["identified"].as_str().map(str::to_string),
+                r["image"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        decisions,
+        [
+            ("unknown".into(), None, "hri frame 0".into()),
+            ("identified".into(), yale02.clone(), "hri frame 4".into()),
+            ("unknown".into(), None, "hri frame 12".into()),
+        ]
+    );
+
+    // The force: zero while the block is beyond the influence distance, then rising as it
+    // approaches; the clearance falls by the block's 13 px per frame.
+    let clearance: Vec<f64> = lines
+        .iter()
+        .map(|l| l["clearance"].as_f64().unwrap())
+        .collect();
+    let force: Vec<f64> = lines
+        .iter()
+        .map(|l| l["force"]["magnitude"].as_f64().unwrap())
+        .collect();
+    for k in 1..FRAMES {
+        assert!(clearance[k] < clearance[k - 1], "clearance {clearance:?}");
+        assert!(force[k] >= force[k - 1], "force {force:?}");
+    }
+    assert_eq!(force[0], 0.0);
+    assert!(force[FRAMES - 1] > 0.1, "force {force:?}");
+    // It pushes away from the block (to the left).
+    assert!(lines[FRAMES - 1]["force"]["fx"].as_f64().unwrap() < 0.0);
+
+    // The annotated frames: one PNG per frame, the frame's size.
+    for k in 0..FRAMES {
+        let p = pictures.join(format!("hri_{k:05}.png"));
+        let img = read_grey(&p, &Limits::default()).unwrap();
+        assert_eq!(img.dims(), (W, H), "{}", p.display());
+    }
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames = tmp.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    write_png_grey(frames.join("a.png"), &Plane::filled(64, 48, 9u8)).unwrap();
+    let audit = tmp.path().join("audit.log");
+    // The demo gallery is cropped-mode: it cannot identify whole frames.
+    let demo = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/gallery"));
+    let out = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .env("WAVEGATE_KEY", KEY)
+        .args(["hri", "--robot", "30,40,5", "--gallery"])
+        .arg(&demo)
+        .arg("--frames")
+        .arg(&frames)
+        .arg("--audit")
+        .arg(&audit)
+        .output()
+        .expect("the wavegate binary runs");
+    assert_one_line_error(&out, "cropped", &["frame"]);
+    // A robot that is not X,Y,R.
+    let out = wavegate(&[
+        os("hri"),
+        os("--gallery"),
+        demo.as_os_str(),
+        os("--robot"),
+        os("1,x,3"),
+        os("--frames"),
+        frames.as_os_str(),
+    ]);
+    assert_one_line_error(&out, "--robot", &[]);
+    assert!(!audit.exists(), "nothing decided, nothing audited");
+}
