@@ -10,7 +10,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use wavegate::edges::EdgeMap;
 use wavegate::edges::wavelet_edges::{WaveletEdgeWorkspace, wavelet_edges_into};
-use wavegate::imageio::write_png_grey;
+use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
+use wavegate::hri::{Hri, HriOptions, Shown};
+use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
 use wavegate::robot::distance::{DistanceField, DistanceWorkspace, distance_transform_into};
 use wavegate::robot::footprint::{Footprint, Point};
@@ -20,6 +22,7 @@ use wavegate::robot::step::{
 };
 
 use super::bench_edges::{Clock, Size, Timing, synthetic, time_run};
+use super::verify::resolve_key;
 
 /// Arguments of `wavegate bench robot`.
 #[derive(Debug, clap::Args)]
@@ -37,6 +40,11 @@ use super::bench_edges::{Clock, Size, Timing, synthetic, time_run};
     obstacles-from-edges = the same step from an already computed edge map (what a loop \
     sharing one wavelet transform per frame pays on top of it); force = the force law on \
     the step's report and the One-Euro smoothing with rate limit.\n\n\
+    hri (with --gallery, a gallery enrolled from whole frames, key from WAVEGATE_KEY) = \
+    one step of the HRI loop on the frame with --face (a whole camera frame holding a face) \
+    pasted at its top centre: the wavelet edges, the obstacle step, face detection, \
+    identification, the identity vote, the force smoothing (its audit line goes to a \
+    temporary file, written once: the loop records changes only).\n\n\
     --json prints [{\"name\", \"median_ms\", \"min_ms\", \"max_ms\"}, ...]. --save-mask \
     writes the obstacle mask the edt case times (255 = obstacle), for peer comparisons."
 )]
@@ -60,6 +68,18 @@ pub struct Args {
     /// Also write the obstacle mask that the edt case times, as a PNG.
     #[arg(long, value_name = "FILE.png")]
     pub save_mask: Option<PathBuf>,
+
+    /// A gallery enrolled from whole frames: adds the `hri` case.
+    #[arg(long, value_name = "DIR")]
+    pub gallery: Option<PathBuf>,
+
+    /// The camera frame with a face that the `hri` case pastes into the photo.
+    #[arg(
+        long,
+        value_name = "IMAGE",
+        default_value = "tests/data/faces/yale/subject02.normal.png"
+    )]
+    pub face: PathBuf,
 }
 
 /// One timed case.
@@ -105,7 +125,20 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         step: &step,
         reading: &reading,
     };
-    let timings = pool.install(|| time_all(&inputs, warmup, repeat, args.clock))?;
+    let mut timings = pool.install(|| time_all(&inputs, warmup, repeat, args.clock))?;
+    if let Some(gallery) = &args.gallery {
+        let face = read_grey(&args.face, &Limits::default())?;
+        let frame = paste_top_centre(&frame, &face);
+        let audit =
+            std::env::temp_dir().join(format!("wavegate-bench-hri-{}.log", std::process::id()));
+        let timed = pool.install(|| {
+            time_hri(
+                gallery, &audit, &footprint, &frame, warmup, repeat, args.clock,
+            )
+        });
+        let _ = std::fs::remove_file(&audit);
+        timings.push(timed?);
+    }
 
     let mut stdout = std::io::stdout().lock();
     let written = if json {
@@ -120,6 +153,48 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `face` pasted over `frame` at its top centre (cropped to the frame).
+fn paste_top_centre(frame: &Plane<u8>, face: &Plane<u8>) -> Plane<u8> {
+    let (w, h) = frame.dims();
+    let x0 = w.saturating_sub(face.width()) / 2;
+    Plane::from_fn(w, h, |x, y| {
+        if x >= x0 && x - x0 < face.width() && y < face.height() {
+            face.get(x - x0, y)
+        } else {
+            frame.get(x, y)
+        }
+    })
+}
+
+/// Times one HRI step on `frame` (inside the one-thread pool).
+fn time_hri(
+    gallery: &std::path::Path,
+    audit: &std::path::Path,
+    footprint: &Footprint,
+    frame: &Plane<u8>,
+    warmup: usize,
+    repeat: usize,
+    clock: Clock,
+) -> anyhow::Result<Timing> {
+    let key = resolve_key(None, gallery)?;
+    let options = CheckpointOptions {
+        audit_log: AuditLog::File(audit.to_path_buf()),
+        audit_policy: AuditPolicy::ChangesOnly,
+        ..CheckpointOptions::default()
+    };
+    let checkpoint = Checkpoint::new(Gallery::open(gallery, &key)?, options)?;
+    let (w, h) = frame.dims();
+    let mut hri = Hri::new(checkpoint, footprint, w, h, &HriOptions::default())?;
+    let mut index = 0u64;
+    let mut run = || {
+        let out = hri.step(frame, index, Shown::Real)?;
+        index += 1;
+        black_box(out);
+        Ok(())
+    };
+    time_run("hri", &mut run, warmup, repeat, clock).context("bench case hri failed")
 }
 
 /// What the cases run on, made once before timing.
