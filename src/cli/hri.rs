@@ -14,7 +14,7 @@ use wavegate::hri::annotate::annotate;
 use wavegate::hri::{Hri, HriFrame, HriOptions, Shown};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_rgb};
 use wavegate::plane::Plane;
-use wavegate::predict::{WaveletOptions, WaveletPredictor};
+use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::robot::footprint::{Footprint, Point};
 use wavegate::teleop::{JitterOptions, Receiver, ReceiverOptions};
 
@@ -66,7 +66,7 @@ pub struct Args {
     /// Votes in the window an id needs to be the answer.
     #[arg(long, value_name = "N", default_value = "3")]
     pub votes: usize,
-    /// Frames per second (the force filter's time step).
+    /// Frames per second: the force filter's time step, and the live link's frame rate.
     #[arg(long, value_name = "FPS", default_value = "30")]
     pub fps: f32,
     /// Write each frame annotated (face box and name, obstacle edges, force arrow) as
@@ -246,6 +246,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         let options = ReceiverOptions {
             jitter: JitterOptions {
                 deadline: Duration::from_millis(args.deadline),
+                // The slots follow the sender's frame rate (90 kHz RTP clock).
+                frame_period: Some((90_000.0 / args.fps).round().max(1.0) as u32),
+                history: predictor.history_len().max(1),
                 ..Default::default()
             },
             idle: Duration::from_millis(args.idle),

@@ -126,7 +126,12 @@ pub fn draw_force_arrow(
     for o in [-1.0f32, 0.0, 1.0] {
         // Three parallel strokes, offset across the arrow.
         let (ox, oy) = (-uy * o, ux * o);
-        draw_line_segment_mut(img, (from.x + ox, from.y + oy), (tip.0 + ox, tip.1 + oy), ARROW);
+        draw_line_segment_mut(
+            img,
+            (from.x + ox, from.y + oy),
+            (tip.0 + ox, tip.1 + oy),
+            ARROW,
+        );
     }
     let head = (0.3 * force.magnitude * scale).clamp(3.0, 12.0);
     for side in [-1.0f32, 1.0] {

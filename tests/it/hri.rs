@@ -248,3 +248,99 @@ fn bad_input_is_one_line_and_exit_2() {
     assert_one_line_error(&out, "--robot", &[]);
     assert!(!audit.exists(), "nothing decided, nothing audited");
 }
+
+/// Waits until some process has bound UDP `port` on 127.0.0.1 (our own bind then fails).
+fn wait_bound(port: u16, child: &mut std::process::Child) {
+    let start = std::time::Instant::now();
+    while std::net::UdpSocket::bind(("127.0.0.1", port)).is_ok() {
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("wavegate hri exited before binding port {port}: {status}");
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "nothing bound {port}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn live_frames_from_the_teleop_link_say_how_they_were_shown() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = gallery(tmp.path());
+    let frames = sequence(tmp.path());
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free port")
+        .port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .env("WAVEGATE_KEY", KEY)
+        .args(["--json", "hri", "--robot", "80,440,20", "--gallery"])
+        .arg(&g)
+        .args([
+            "--listen",
+            &listen,
+            "--deadline",
+            "150",
+            "--idle",
+            "1500",
+            "--fps",
+            "4",
+        ])
+        .args(["--count", &FRAMES.to_string(), "--audit"])
+        .arg(tmp.path().join("audit.log"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the wavegate binary runs");
+    wait_bound(port, &mut child);
+    let sent = wavegate(&[
+        os("teleop"),
+        os("send"),
+        os("--dir"),
+        frames.as_os_str(),
+        os("--to"),
+        os(&listen),
+        os("--fps"),
+        os("4"),
+    ]);
+    assert!(
+        sent.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sent.stderr)
+    );
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    assert!(
+        !lines.is_empty() && lines.len() <= FRAMES,
+        "{} lines",
+        lines.len()
+    );
+    let mut real = 0;
+    for l in &lines {
+        let shown = l["shown"].as_str().unwrap();
+        assert!(["real", "concealed", "predicted"].contains(&shown), "{l}");
+        assert_eq!(
+            l["concealed_lines"].as_u64().unwrap() > 0,
+            shown == "concealed",
+            "{l}"
+        );
+        real += usize::from(shown == "real");
+    }
+    // Loopback loses nothing: most frames arrive whole (a loaded machine may make one late).
+    let kinds: Vec<&str> = lines.iter().map(|l| l["shown"].as_str().unwrap()).collect();
+    assert!(
+        2 * real >= lines.len(),
+        "{real} real of {}: {kinds:?}",
+        lines.len()
+    );
+}
