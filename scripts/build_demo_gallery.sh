@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuilds the bundled demo gallery in gallery/ with the real enrolment command:
 # AT&T subjects s1-s20, images 1-5 each, cropped mode, signed with the demo key
-# WAVEGATE_KEY=demo-key-not-secret (demo only: anyone can re-sign this gallery).
+# WAVEGATE_KEY=wavegate-demo-key-not-a-secret-0123456789 (demo only: anyone can re-sign this gallery).
 #
 # Usage: scripts/build_demo_gallery.sh [ATT_FACES_DIR]
 # (WAVEGATE_BIN=path/to/wavegate uses that binary instead of building the release one.)
@@ -31,8 +31,8 @@ if [ -z "$bin" ]; then
     cargo build --release --quiet
     bin=./target/release/wavegate
 fi
-WAVEGATE_KEY=demo-key-not-secret "$bin" enroll --cropped \
+WAVEGATE_STATE="$tmp/state.json" WAVEGATE_KEY=wavegate-demo-key-not-a-secret-0123456789 "$bin" enroll --cropped \
     --gallery gallery --from-dir "$tmp" --fmr 1e-3 \
-    --key-hint "the bundled demo gallery is signed with WAVEGATE_KEY=demo-key-not-secret (demo only, not a secret)"
+    --key-hint "the bundled demo gallery is signed with WAVEGATE_KEY=wavegate-demo-key-not-a-secret-0123456789 (demo only, not a secret)"
 rm -f gallery/LOCK
-WAVEGATE_KEY=demo-key-not-secret "$bin" gallery check --gallery gallery
+WAVEGATE_STATE="$tmp/state.json" WAVEGATE_KEY=wavegate-demo-key-not-a-secret-0123456789 "$bin" gallery check --gallery gallery

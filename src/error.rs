@@ -162,6 +162,22 @@ pub enum Error {
         /// The images' mode.
         images: String,
     },
+    /// The gallery's live version is older than the newest version this checkpoint has
+    /// accepted before (someone put an older, correctly signed version back).
+    #[error(
+        "{path}: gallery version {version} is older than version {accepted} accepted before \
+         (recorded in {state}); refusing a rolled-back gallery"
+    )]
+    Rollback {
+        /// The gallery directory.
+        path: PathBuf,
+        /// Its live version.
+        version: u64,
+        /// The newest version accepted before.
+        accepted: u64,
+        /// The state file that recorded it.
+        state: PathBuf,
+    },
     /// A stored file (gallery, model, fixture) is damaged or inconsistent.
     #[error("{path}: {reason}")]
     Corrupt {
@@ -213,6 +229,14 @@ pub enum KeyError {
         bytes: usize,
         /// The minimum length.
         min: usize,
+    },
+    /// The key file can be read by other users (group or others have permissions on it).
+    #[error("{path}: key file is readable by other users (mode {mode:o}); expected 0600 or 0400")]
+    Exposed {
+        /// The key file.
+        path: PathBuf,
+        /// Its permission bits.
+        mode: u32,
     },
 }
 

@@ -1,6 +1,7 @@
 //! `wavegate bench edges`: times every edge detector and one-level wavelet transform on one
 //! image, single thread, decoding excluded, buffers reused, and reports median/min/max in ms.
 
+use super::out::outln;
 use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -253,7 +254,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     })?;
 
     if json {
-        println!("{}", serde_json::to_string(&timings)?);
+        outln!("{}", serde_json::to_string(&timings)?);
     } else {
         let setup = Setup {
             source: &source,
@@ -261,7 +262,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             warmup,
             clock: args.clock,
         };
-        print_tables(&input, &setup, &timings, &tables);
+        print_tables(&input, &setup, &timings, &tables)?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -500,8 +501,8 @@ fn print_tables(
     setup: &Setup<'_>,
     timings: &[Timing],
     tables: &[(Table, &'static str)],
-) {
-    println!(
+) -> anyhow::Result<()> {
+    outln!(
         "wavegate bench edges: {}x{} grey from {}; one thread; {} warm-up + {} timed runs per case; {}",
         input.width(),
         input.height(),
@@ -542,11 +543,15 @@ fn print_tables(
         if !order.iter().any(present) {
             continue;
         }
-        println!();
-        println!("{title}");
-        println!(
+        outln!();
+        outln!("{title}");
+        outln!(
             "  {:<16} {:<30} {:>10} {:>10} {:>10}",
-            "name", "paper", "median ms", "min ms", "max ms"
+            "name",
+            "paper",
+            "median ms",
+            "min ms",
+            "max ms"
         );
         for name in order {
             let found = timings
@@ -554,13 +559,18 @@ fn print_tables(
                 .zip(tables)
                 .find(|(t, (tab, _))| t.name == *name && *tab == table);
             if let Some((t, (_, paper))) = found {
-                println!(
+                outln!(
                     "  {:<16} {:<30} {:>10.3} {:>10.3} {:>10.3}",
-                    t.name, paper, t.median_ms, t.min_ms, t.max_ms
+                    t.name,
+                    paper,
+                    t.median_ms,
+                    t.min_ms,
+                    t.max_ms
                 );
             }
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! `wavegate detect`: find faces in a whole frame, print their boxes, optionally draw them.
 
+use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -50,14 +51,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     if json {
         match timing {
-            Some(t) => println!(
+            Some(t) => outln!(
                 "{}",
                 serde_json::json!({ "faces": boxes, "detect_ms_median": t.0, "pipeline_ms_median": t.1 })
             ),
-            None => println!("{}", serde_json::to_string(&boxes)?),
+            None => outln!("{}", serde_json::to_string(&boxes)?),
         }
     } else if let Some(t) = timing {
-        eprintln!(
+        errln!(
             "median over {} runs: decode+detect {:.2} ms, decode+detect+align+normalise+features {:.2} ms",
             args.repeat.unwrap_or(1),
             t.0,
@@ -65,7 +66,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         );
     }
     if !json && boxes.is_empty() {
-        eprintln!(
+        errln!(
             "wavegate: no face found in {} (searched faces of {}-{} px)",
             args.image.display(),
             options.min_face,
@@ -73,7 +74,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         );
     } else if !json {
         for (i, b) in boxes.iter().enumerate() {
-            println!(
+            outln!(
                 "face {}: x {} y {} width {} height {} score {:.2}",
                 i + 1,
                 b.x,

@@ -1,5 +1,6 @@
 //! `wavegate edges`: writes the edge map of an image as an 8-bit grey PNG.
 
+use super::out::outln;
 use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -188,9 +189,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         edge_fraction,
     };
     if json {
-        println!("{}", serde_json::to_string(&summary)?);
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
-        println!(
+        outln!(
             "wrote {} ({}x{}, {} {} map)",
             args.output.display(),
             width,

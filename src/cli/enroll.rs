@@ -1,6 +1,7 @@
 //! `wavegate enroll`: adds staff (or more images of them) to a gallery, refits the model and
 //! recalibrates the threshold.
 
+use super::out::{errln, outln};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -13,7 +14,7 @@ use wavegate::gallery::{AcquisitionMode, EnrolOptions, ThresholdSource, Threshol
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
 
-use super::verify::resolve_key;
+use super::verify::{StateArg, resolve_key};
 
 /// Arguments of `wavegate enroll`.
 #[derive(Debug, clap::Args)]
@@ -52,6 +53,8 @@ pub struct Args {
     /// Text shown when a command finds no key (e.g. for a demo gallery); never put a real key here.
     #[arg(long, value_name = "TEXT")]
     pub key_hint: Option<String>,
+    #[command(flatten)]
+    pub state: StateArg,
     /// Image files of the person (with --id).
     #[arg(
         value_name = "IMAGE",
@@ -130,7 +133,7 @@ fn people(args: &Args) -> anyhow::Result<Vec<PersonFiles>> {
             })?;
             let images = images_in(&dir)?;
             if images.is_empty() {
-                eprintln!("wavegate: note: {}: no image files, skipped", dir.display());
+                errln!("wavegate: note: {}: no image files, skipped", dir.display());
                 continue;
             }
             out.push(PersonFiles {
@@ -176,22 +179,24 @@ pub(super) fn threshold_text(t: &Thresholds) -> String {
     }
 }
 
-pub(super) fn print_report(report: &ChangeReport) {
+pub(super) fn print_report(report: &ChangeReport) -> anyhow::Result<()> {
     if let Some(note) = &report.note {
-        println!("note: {note}");
+        outln!("note: {note}");
     }
-    println!(
+    outln!(
         "gallery version {}: {} staff, {} images; {}",
         report.gallery_version,
         report.staff,
         report.images,
         threshold_text(&report.thresholds)
     );
+    Ok(())
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let people = people(&args)?;
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
+    args.state.check_existing(&args.gallery, &key)?;
     let mode = match wavegate::gallery::peek_acquisition(&args.gallery)? {
         Some(AcquisitionMode::Frame) if args.cropped => anyhow::bail!(
             "{}: the gallery is in frame mode (faces are detected); --cropped does not apply",
@@ -223,7 +228,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 Prepared::Accepted(a) => accepted.push(a),
                 Prepared::Skipped(s) => {
                     if !json {
-                        bar.suspend(|| eprintln!("skipped {}: {}", s.image, s.reason));
+                        bar.suspend(|| errln!("skipped {}: {}", s.image, s.reason));
                     }
                     skipped.push(s);
                 }
@@ -244,15 +249,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         ..EnrolOptions::default()
     };
     let mut report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
+    if report.changed {
+        args.state.record(&args.gallery, report.gallery_version)?;
+    }
     let failures = skipped.iter().filter(|s| s.failure_to_enrol).count();
     if !json {
         for s in &report.skipped {
-            eprintln!("skipped {}: {}", s.image, s.reason);
+            errln!("skipped {}: {}", s.image, s.reason);
         }
     }
     skipped.append(&mut report.skipped);
     if json {
-        println!(
+        outln!(
             "{}",
             json!({
                 "changed": report.changed,
@@ -270,7 +278,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         );
     } else {
         for a in &report.added {
-            println!(
+            outln!(
                 "enrolled {}: {} image(s) added, {} in all{}",
                 a.staff_id,
                 a.added,
@@ -278,11 +286,11 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 if a.new_person { " (new)" } else { "" }
             );
         }
-        println!("failures to enrol (no usable face): {failures} of {total} image(s)");
+        outln!("failures to enrol (no usable face): {failures} of {total} image(s)");
         if report.changed {
-            print_report(&report);
+            print_report(&report)?;
         } else {
-            println!("nothing enrolled; the gallery is unchanged");
+            outln!("nothing enrolled; the gallery is unchanged");
         }
     }
     Ok(if report.changed {

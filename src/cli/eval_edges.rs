@@ -1,6 +1,7 @@
 //! `wavegate eval edges`: the BSDS500 boundary benchmark (ODS, OIS, AP) for detectors or for
 //! precomputed soft boundary maps.
 
+use super::out::outln;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -214,14 +215,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     }
 
     if json {
-        println!("{}", serde_json::to_string(&results)?);
+        outln!("{}", serde_json::to_string(&results)?);
     } else {
-        println!(
+        outln!(
             "BSDS500 {} boundary benchmark, {} thresholds, tolerance 0.0075 of the diagonal",
             split.name(),
             options.thresholds
         );
-        println!(
+        outln!(
             "{:<9} {:>6}  {:>6} {:>6} {:>6} {:>6}  {:>6} {:>6} {:>6}  {:>6} {:>8}",
             "method",
             "images",
@@ -236,7 +237,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             "seconds"
         );
         for r in &results {
-            println!(
+            outln!(
                 "{:<9} {:>6}  {:>6.3} {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>6.3} {:>6.3}  {:>6.3} {:>8.1}",
                 r.method,
                 r.images,

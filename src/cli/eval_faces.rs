@@ -1,6 +1,7 @@
 //! `wavegate eval faces`: face recognition protocols (att-5-5, att-open, loo, split:K) on a
 //! dataset folder, with the subspace or the line edge map matcher.
 
+use super::out::outln;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -244,24 +245,24 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         write_det_png(path, &[(name, &report.det)])?;
     }
     if json {
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
     } else {
-        println!("protocol             {}", report.protocol);
-        println!("probes               {}", report.probes);
-        println!("rank-1               {}", opt(report.rank1, true));
-        println!("eer                  {}", opt(report.eer, true));
-        println!(
+        outln!("protocol             {}", report.protocol);
+        outln!("probes               {}", report.probes);
+        outln!("rank-1               {}", opt(report.rank1, true));
+        outln!("eer                  {}", opt(report.eer, true));
+        outln!(
             "fnmr at fmr 1e-2     {}",
             opt(report.fnmr_at_fmr.at_1e2, true)
         );
-        println!(
+        outln!(
             "fnmr at fmr 1e-3     {}",
             opt(report.fnmr_at_fmr.at_1e3, true)
         );
-        println!("ir at fpir 1%        {}", opt(report.ir_at_fpir_001, true));
-        println!("failures to acquire  {}", report.failures_to_acquire);
-        println!("fit ms               {}", opt(report.fit_ms, false));
-        println!(
+        outln!("ir at fpir 1%        {}", opt(report.ir_at_fpir_001, true));
+        outln!("failures to acquire  {}", report.failures_to_acquire);
+        outln!("fit ms               {}", opt(report.fit_ms, false));
+        outln!(
             "probe ms (median)    {}",
             opt(report.probe_ms_median, false)
         );

@@ -1,5 +1,6 @@
 //! `wavegate gallery`: list, show, remove, check and refit a gallery.
 
+use super::out::outln;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,7 +11,7 @@ use wavegate::gallery::{EnrolOptions, Gallery};
 use wavegate::matcher::StaffId;
 
 use super::enroll::{print_report, threshold_text};
-use super::verify::resolve_key;
+use super::verify::{StateArg, resolve_key};
 
 /// Arguments of `wavegate gallery`.
 #[derive(Debug, clap::Args)]
@@ -28,6 +29,8 @@ pub struct Common {
     /// File holding the gallery key (default: the WAVEGATE_KEY environment variable).
     #[arg(long, value_name = "FILE")]
     pub key_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub state: StateArg,
 }
 
 /// The gallery subcommands.
@@ -59,6 +62,16 @@ pub enum GalleryCommand {
         #[arg(long, value_name = "RATE")]
         fmr: Option<f64>,
     },
+    /// Accept the gallery's live version although it is older than the newest accepted
+    /// before (after deliberately putting a backup back): records it in the state file and
+    /// appends a "restore" line to the audit log.
+    Restore {
+        #[command(flatten)]
+        common: Common,
+        /// Audit log to record the restore in (default: DIR/audit.log).
+        #[arg(long, value_name = "FILE")]
+        audit: Option<PathBuf>,
+    },
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
@@ -66,6 +79,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         GalleryCommand::List(c) => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
+            c.state.check(&g)?;
             let m = g.manifest();
             if json {
                 let staff: Vec<_> = m
@@ -76,19 +90,19 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                                "images": s.images.len(), "enrolled": s.enrolled})
                     })
                     .collect();
-                println!(
+                outln!(
                     "{}",
                     json!({"gallery_version": g.version(), "acquisition": m.acquisition, "staff": staff})
                 );
             } else {
-                println!(
+                outln!(
                     "gallery version {} ({} mode): {} staff",
                     g.version(),
                     m.acquisition,
                     m.staff.len()
                 );
                 for s in &m.staff {
-                    println!(
+                    outln!(
                         "{:<16} {:<24} {:<12} {:>3} image(s)  enrolled {}",
                         s.id,
                         s.name,
@@ -103,6 +117,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         GalleryCommand::Show { id, common: c } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
+            c.state.check(&g)?;
             let m = g.manifest();
             let t = g.thresholds();
             let person = match &id {
@@ -115,7 +130,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 }
             };
             if json {
-                println!(
+                outln!(
                     "{}",
                     json!({
                         "gallery_version": g.version(),
@@ -130,16 +145,16 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 );
             } else {
                 if let Some(s) = &person {
-                    println!("staff id   {}", s.id);
-                    println!("name       {}", s.name);
-                    println!("role       {}", s.role.as_deref().unwrap_or("-"));
-                    println!("enrolled   {}", s.enrolled);
-                    println!("images     {}", s.images.len());
+                    outln!("staff id   {}", s.id);
+                    outln!("name       {}", s.name);
+                    outln!("role       {}", s.role.as_deref().unwrap_or("-"));
+                    outln!("enrolled   {}", s.enrolled);
+                    outln!("images     {}", s.images.len());
                     for i in &s.images {
-                        println!("  {}  {}  {}", i.sha256, i.enrolled, i.source);
+                        outln!("  {}  {}  {}", i.sha256, i.enrolled, i.source);
                     }
                 }
-                println!(
+                outln!(
                     "gallery    version {}, {} mode, {} staff, created {}, updated {}",
                     g.version(),
                     m.acquisition,
@@ -148,7 +163,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     m.updated
                 );
                 if let Some(model) = &m.model {
-                    println!(
+                    outln!(
                         "model      {} {}→{} fitted on {} images of {} people",
                         model.projection,
                         model.input_dim,
@@ -157,34 +172,37 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         model.classes
                     );
                 }
-                println!("threshold  {}", threshold_text(t));
+                outln!("threshold  {}", threshold_text(t));
             }
             Ok(ExitCode::SUCCESS)
         }
         GalleryCommand::Remove { id, common: c } => {
             let id = StaffId::new(id.as_str())?;
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            c.state.check_existing(&c.gallery, &key)?;
             let report = enrol::remove(&c.gallery, &key, &id, &EnrolOptions::default())?;
+            c.state.record(&c.gallery, report.gallery_version)?;
             if json {
-                println!("{}", serde_json::to_string(&report)?);
+                outln!("{}", serde_json::to_string(&report)?);
             } else {
-                println!("removed {id}");
-                print_report(&report);
+                outln!("removed {id}");
+                print_report(&report)?;
             }
             Ok(ExitCode::SUCCESS)
         }
         GalleryCommand::Check(c) => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            c.state.check_existing(&c.gallery, &key)?;
             let report = wavegate::gallery::check(&c.gallery, &key)?;
             if json {
-                println!(
+                outln!(
                     "{}",
                     json!({"ok": true, "gallery_version": report.gallery_version,
                            "staff": report.staff, "images": report.images, "files": report.files,
                            "key_id": report.key_id, "leftovers": report.leftovers})
                 );
             } else {
-                println!(
+                outln!(
                     "ok: gallery version {}: {} staff, {} images, {} files; integrity tag valid (key id {})",
                     report.gallery_version,
                     report.staff,
@@ -193,7 +211,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     report.key_id
                 );
                 if !report.leftovers.is_empty() {
-                    println!(
+                    outln!(
                         "note: {} leftover(s) of an interrupted change (ignored; removed by the next change): {}",
                         report.leftovers.len(),
                         report.leftovers.join(", ")
@@ -208,12 +226,35 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 target_fmr: fmr,
                 ..EnrolOptions::default()
             };
+            c.state.check_existing(&c.gallery, &key)?;
             let report = enrol::refit(&c.gallery, &key, &options)?;
+            c.state.record(&c.gallery, report.gallery_version)?;
             if json {
-                println!("{}", serde_json::to_string(&report)?);
+                outln!("{}", serde_json::to_string(&report)?);
             } else {
-                println!("refitted");
-                print_report(&report);
+                outln!("refitted");
+                print_report(&report)?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        GalleryCommand::Restore { common: c, audit } => {
+            let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            let g = Gallery::open(&c.gallery, &key)?;
+            let state = c.state.resolve()?;
+            let audit = audit.unwrap_or_else(|| c.gallery.join(wavegate::gallery::AUDIT_FILE));
+            let report = wavegate::gallery::restore(&g, &state, &audit)?;
+            if json {
+                outln!("{}", serde_json::to_string(&report)?);
+            } else {
+                let before = report
+                    .previous_version
+                    .map_or_else(|| "none".to_string(), |v| format!("version {v}"));
+                outln!(
+                    "restored: gallery version {} accepted (before: {before}); recorded in {} and {}",
+                    report.gallery_version,
+                    report.state.display(),
+                    report.audit_log.display()
+                );
             }
             Ok(ExitCode::SUCCESS)
         }

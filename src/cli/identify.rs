@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use wavegate::gallery::{Checkpoint, Gallery, IdentifyDecision, read_image};
 use wavegate::imageio::Limits;
 
-use super::verify::{checkpoint_options, face_text, print_json, resolve_key};
+use super::verify::{StateArg, checkpoint_options, face_text, print_json, resolve_key};
 
 /// Arguments of `wavegate identify`.
 #[derive(Debug, clap::Args)]
@@ -28,11 +28,14 @@ pub struct Args {
     /// Audit log to append the decision to (default: DIR/audit.log).
     #[arg(long, value_name = "FILE")]
     pub audit: Option<PathBuf>,
+    #[command(flatten)]
+    pub state: StateArg,
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
     let gallery = Gallery::open(&args.gallery, &key)?;
+    args.state.check(&gallery)?;
     let image = read_image(&args.image, &Limits::default())?;
     let mut checkpoint = Checkpoint::new(gallery, checkpoint_options(args.audit.as_deref()))?;
     let out = checkpoint.identify(&image.probe(), args.top)?;
@@ -40,7 +43,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         print_json(&out)?;
     } else {
         let face = face_text(out.face.as_ref(), out.faces_found);
-        let mut stdout = std::io::stdout().lock();
+        let mut stdout = super::out::stdout();
         match out.decision {
             IdentifyDecision::Identified => {
                 writeln!(

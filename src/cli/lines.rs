@@ -1,5 +1,6 @@
 //! `wavegate lines`: draw a face's characteristic lines (line edge map and line profiles).
 
+use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -39,12 +40,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let Some(face) = pipeline.normalise(&frame, acquisition)? else {
         if json {
-            println!(
+            outln!(
                 "{}",
                 serde_json::json!({ "face": null, "message": "no face found" })
             );
         } else {
-            eprintln!("wavegate: no face found in {}", args.image.display());
+            errln!("wavegate: no face found in {}", args.image.display());
         }
         return Ok(ExitCode::from(1));
     };
@@ -80,7 +81,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     write_png_rgb(&args.output, &rgb)
         .with_context(|| format!("writing {}", args.output.display()))?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "face": face.face,
@@ -91,7 +92,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             })
         );
     } else {
-        println!(
+        outln!(
             "{} line segments; rows: brows {} eyes {} nose {} mouth {}; faces found {}; wrote {}",
             map.segments.len(),
             row_text(profiles.features.brows),

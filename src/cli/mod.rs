@@ -12,7 +12,9 @@ mod eval_edges;
 mod eval_faces;
 mod gallery_cmd;
 mod identify;
+mod key;
 mod lines;
+pub mod out;
 mod verify;
 mod wavelet;
 
@@ -41,6 +43,8 @@ pub enum Command {
     Enroll(enroll::Args),
     /// Inspect and maintain a gallery: list, show, remove, check, refit.
     Gallery(gallery_cmd::Args),
+    /// Make gallery keys: `key new -o FILE` writes a random key readable only by you.
+    Key(key::Args),
     /// Find faces in a whole frame and print (and optionally draw) their boxes.
     Detect(detect::Args),
     /// Draw the characteristic lines of a face over it.
@@ -79,6 +83,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Identify(a) => identify::run(a, json),
         Command::Enroll(a) => enroll::run(a, json),
         Command::Gallery(a) => gallery_cmd::run(a, json),
+        Command::Key(a) => key::run(a, json),
         Command::Detect(a) => detect::run(a, json),
         Command::Lines(a) => lines::run(a, json),
         Command::Edges(a) => edges::run(a, json),
@@ -87,4 +92,33 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
     }
+}
+
+/// The JSON document printed on stdout for every error under `--json`.
+#[derive(Debug, serde::Serialize)]
+pub struct ErrorOutput {
+    /// The error, one line.
+    pub error: String,
+}
+
+/// clap's error as one line: its first line without the "error: " prefix, plus the
+/// tip about `--` or a similar flag when clap gives one.
+pub fn one_line_clap_error(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"));
+    let first = lines.next().unwrap_or("invalid arguments");
+    let mut out = first.strip_prefix("error: ").unwrap_or(first).to_string();
+    let rest: Vec<&str> = lines.collect();
+    if out.ends_with(':') && !rest.is_empty() {
+        // "the following required arguments were not provided:" and its list.
+        out.push(' ');
+        out.push_str(&rest.join(", "));
+    } else if let Some(t) = rest.iter().find_map(|l| l.strip_prefix("tip: ")) {
+        out.push_str(&format!(" ({t})"));
+    }
+    out
 }

@@ -1,6 +1,7 @@
 //! `wavegate wavelet`: writes the multi-level 2-D wavelet decomposition of an image as the
 //! classic mosaic picture (8-bit grey PNG).
 
+use super::out::outln;
 use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -121,9 +122,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         mosaic_height: picture.height(),
     };
     if json {
-        println!("{}", serde_json::to_string(&summary)?);
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
-        println!(
+        outln!(
             "wrote {} ({}x{} mosaic, {} levels of {} / {})",
             args.output.display(),
             picture.width(),

@@ -19,8 +19,12 @@ type HmacSha256 = Hmac<Sha256>;
 /// The environment variable holding the gallery key.
 pub const KEY_ENV: &str = "WAVEGATE_KEY";
 
-/// The shortest accepted key, in bytes.
-pub const MIN_KEY_BYTES: usize = 8;
+/// The shortest accepted key, in bytes: 32 bytes (256 bits) of random key material, so that
+/// testing guesses offline against the stored key id is hopeless.
+pub const MIN_KEY_BYTES: usize = 32;
+
+/// Random bytes in a key made by [`Key::generate`] (written as twice as many hex digits).
+pub const GENERATED_KEY_BYTES: usize = 32;
 
 /// Domain separation prefix of the tagged message (bump the suffix if the layout changes).
 const TAG_DOMAIN: &[u8] = b"wavegate-gallery-tag\0v1\0";
@@ -44,15 +48,40 @@ impl Key {
             return Err(Error::Parameter {
                 name: "key",
                 value: format!("{} bytes", bytes.len()),
-                expected: "at least 8 bytes",
+                expected: "at least 32 bytes of random key material",
             });
         }
         Ok(Key(bytes.to_vec()))
     }
 
-    /// Reads a key file; one trailing `\n` or `\r\n` is removed.
+    /// A new random key from the operating system's generator: [`GENERATED_KEY_BYTES`]
+    /// random bytes as lower-case hex (the text a key file holds).
+    pub fn generate() -> Result<String> {
+        let mut raw = [0u8; GENERATED_KEY_BYTES];
+        getrandom::fill(&mut raw).map_err(|e| {
+            Error::Internal(format!(
+                "the operating system's random generator failed: {e}"
+            ))
+        })?;
+        Ok(hex::encode(raw))
+    }
+
+    /// Reads a key file; one trailing `\n` or `\r\n` is removed. On Unix a file that the
+    /// group or others may read or write is refused ([`KeyError::Exposed`]).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+            let mode = meta.permissions().mode() & 0o777;
+            if mode & 0o077 != 0 {
+                return Err(Error::Key(KeyError::Exposed {
+                    path: path.to_path_buf(),
+                    mode,
+                }));
+            }
+        }
         let mut bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         if bytes.ends_with(b"\n") {
             bytes.pop();
@@ -268,7 +297,7 @@ mod tests {
     /// The tag equals an HMAC built by hand from the documented message layout.
     #[test]
     fn tag_matches_documented_layout() {
-        let key = Key::from_bytes(b"demo-key-not-secret").unwrap();
+        let key = Key::from_bytes(b"unit-test-key-0123456789abcdefghijk").unwrap();
         let mut msg = TAG_DOMAIN.to_vec();
         for (p, c) in [
             ("crops/s1.crops", &[1u8, 2, 3, 4][..]),
@@ -279,7 +308,7 @@ mod tests {
             msg.extend_from_slice(&(c.len() as u64).to_le_bytes());
             msg.extend_from_slice(&Sha256::digest(c));
         }
-        let mut mac = HmacSha256::new_from_slice(b"demo-key-not-secret").unwrap();
+        let mut mac = HmacSha256::new_from_slice(b"unit-test-key-0123456789abcdefghijk").unwrap();
         mac.update(&msg);
         let want: [u8; 32] = mac.finalize().into_bytes().into();
         assert_eq!(compute_tag(&key, &digests(&files())), want);
@@ -298,7 +327,7 @@ mod tests {
 
     #[test]
     fn any_change_is_detected() {
-        let key = Key::from_bytes(b"demo-key-not-secret").unwrap();
+        let key = Key::from_bytes(b"unit-test-key-0123456789abcdefghijk").unwrap();
         let rec = sign(&key, &digests(&files()));
         let check =
             |k: &Key, f: &BTreeMap<String, Vec<u8>>, r: &TagRecord| check(k, &digests(f), r);
@@ -317,7 +346,7 @@ mod tests {
         f.insert("crops/s9.crops".into(), c);
         assert_eq!(check(&key, &f, &rec), Err(TagMismatch::ContentChanged));
 
-        let other = Key::from_bytes(b"another-key-1234").unwrap();
+        let other = Key::from_bytes(b"another-unit-test-key-0123456789abc").unwrap();
         assert!(matches!(
             check(&other, &files(), &rec),
             Err(TagMismatch::OtherKey { .. })
@@ -333,16 +362,56 @@ mod tests {
     #[test]
     fn short_keys_are_refused() {
         assert!(Key::from_bytes(b"short").is_err());
-        assert!(Key::from_bytes(b"longenough").is_ok());
+        // The old minimum (8) and the old demo key (19 bytes) are refused now.
+        assert!(Key::from_bytes(b"longenough").is_err());
+        assert!(Key::from_bytes(b"demo-key-not-secret").is_err());
+        assert!(Key::from_bytes(&[b'k'; 31]).is_err());
+        assert!(Key::from_bytes(&[b'k'; 32]).is_ok());
     }
 
     #[test]
     fn key_file_trailing_newline_is_trimmed() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("k");
-        std::fs::write(&p, b"demo-key-not-secret\r\n").unwrap();
+        std::fs::write(&p, b"unit-test-key-0123456789abcdefghijk\r\n").unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        }
         let a = Key::from_file(&p).unwrap();
-        let b = Key::from_bytes(b"demo-key-not-secret").unwrap();
+        let b = Key::from_bytes(b"unit-test-key-0123456789abcdefghijk").unwrap();
         assert_eq!(a.key_id(), b.key_id());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn key_files_others_can_read_are_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("k");
+        std::fs::write(&p, Key::generate().unwrap()).unwrap();
+        for mode in [0o644, 0o640, 0o604, 0o660, 0o602] {
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode)).unwrap();
+            let e = Key::from_file(&p).unwrap_err();
+            assert!(
+                matches!(e, Error::Key(KeyError::Exposed { .. })),
+                "{mode:o}: {e}"
+            );
+        }
+        for mode in [0o600, 0o400] {
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode)).unwrap();
+            assert!(Key::from_file(&p).is_ok(), "{mode:o}");
+        }
+    }
+
+    #[test]
+    fn generated_keys_are_long_random_and_distinct() {
+        let a = Key::generate().unwrap();
+        let b = Key::generate().unwrap();
+        assert_eq!(a.len(), 2 * GENERATED_KEY_BYTES);
+        assert!(a.bytes().all(|c| c.is_ascii_hexdigit()));
+        assert_ne!(a, b);
+        assert!(Key::from_bytes(a.as_bytes()).is_ok());
     }
 }

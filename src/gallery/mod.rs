@@ -33,6 +33,7 @@ mod codec;
 mod enrol;
 mod integrity;
 mod manifest;
+mod rollback;
 mod store;
 
 use std::collections::BTreeMap;
@@ -50,9 +51,12 @@ pub use enrol::{
     AcceptedImage, AddedImages, ChangeReport, EnrolOptions, PersonEnrolment, Prepared, ProbeImage,
     SkippedImage, enrol, prepare_image, read_image, refit, remove,
 };
-pub use integrity::{KEY_ENV, Key, MIN_KEY_BYTES, sha256_hex};
+pub use integrity::{GENERATED_KEY_BYTES, KEY_ENV, Key, MIN_KEY_BYTES, sha256_hex};
 pub use manifest::{
     AcquisitionMode, ImageRecord, Manifest, ModelInfo, StaffRecord, ThresholdSource, Thresholds,
+};
+pub use rollback::{
+    AcceptedVersion, RestoreReport, STATE_ENV, VersionCheck, VersionState, restore,
 };
 
 use crate::error::{Error, Result};

@@ -530,7 +530,7 @@ mod tests {
     use super::*;
 
     fn key() -> Key {
-        Key::from_bytes(b"test-key-123456").unwrap()
+        Key::from_bytes(b"store-test-key-0123456789abcdefghij").unwrap()
     }
 
     fn files(n: u8) -> BTreeMap<String, Vec<u8>> {
@@ -569,7 +569,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::new(dir.path());
         store.lock().unwrap().commit(1, &files(1), &key()).unwrap();
-        let other = Key::from_bytes(b"another-key-9999").unwrap();
+        let other = Key::from_bytes(b"another-store-key-0123456789abcdefgh").unwrap();
         let err = store.read(&other).unwrap_err().to_string();
         assert!(err.contains("another key"), "{err}");
 

@@ -9,8 +9,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
-const KEY: &str = "test-key-for-checkpoint";
-const DEMO_KEY: &str = "demo-key-not-secret";
+const KEY: &str = "test-key-for-checkpoint-0123456789abcdef";
+use super::cli_output::DEMO_KEY;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_wavegate")
@@ -28,10 +28,24 @@ fn probes() -> PathBuf {
     repo().join("tests/data/probes")
 }
 
-/// The binary with the test key and no inherited key.
+/// A fresh rollback state file for one command (tests of rollback pass `--state`).
+fn fresh_state() -> PathBuf {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("it-state");
+    std::fs::create_dir_all(&dir).expect("target/tmp is writable");
+    dir.join(format!(
+        "{}-{}.json",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ))
+}
+
+/// The binary with the test key, no inherited key and a state file of its own.
 fn wg(key: Option<&str>) -> Command {
     let mut c = Command::new(bin());
     c.env_remove("WAVEGATE_KEY");
+    c.env("WAVEGATE_STATE", fresh_state());
     if let Some(k) = key {
         c.env("WAVEGATE_KEY", k);
     }
@@ -383,7 +397,13 @@ fn bad_input_is_exit_2_one_line_and_changes_nothing() {
         "{}",
         text(&o)
     );
-    let o = verify(&g, "some-other-key-entirely", "s35", &good, &audit);
+    let o = verify(
+        &g,
+        "some-other-key-entirely-0123456789abcdef",
+        "s35",
+        &good,
+        &audit,
+    );
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(
         json(&o)["error"]
@@ -655,7 +675,8 @@ fn demo_gallery_verifies_and_decides() {
         .arg(probes().join("s7_8.pgm")));
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("WAVEGATE_KEY=demo-key-not-secret"),
+        String::from_utf8_lossy(&o.stderr)
+            .contains("WAVEGATE_KEY=wavegate-demo-key-not-a-secret-0123456789"),
         "{}",
         text(&o)
     );
@@ -1010,4 +1031,168 @@ fn json_field_names_match_the_readme() {
     want.sort();
     assert_eq!(got, want, "identify --json vs README");
     assert_eq!(json(&o)["schema_version"], wavegate::SCHEMA_VERSION);
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let t = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &t);
+        } else {
+            std::fs::copy(e.path(), &t).unwrap();
+        }
+    }
+}
+
+/// Rollback: an older, correctly signed version put back behind the checkpoint's back is
+/// refused (exit 2) by every command that reads the gallery, until an administrator
+/// accepts it with `gallery restore`, which is audited.
+#[test]
+fn rolled_back_gallery_is_refused_until_restored() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = small_gallery(dir.path());
+    let state = dir.path().join("state/versions.json");
+    let st = |c: &mut Command| {
+        c.arg("--state").arg(&state);
+    };
+    let probe = data().join("s35/1.pgm");
+    let audit = dir.path().join("audit.log");
+    let verify_st = || {
+        let mut c = wg(Some(KEY));
+        c.args(["verify", "--claim", "s35", "--gallery"])
+            .arg(&g)
+            .arg("--audit")
+            .arg(&audit)
+            .arg(&probe);
+        st(&mut c);
+        run(&mut c)
+    };
+    // The checkpoint accepts version 1 and remembers it.
+    assert_eq!(code(&verify_st()), 0);
+    // Keep a copy of version 1, then remove s39 (version 2) through the checkpoint's state.
+    let v1 = dir.path().join("v1-copy");
+    copy_tree(&g.join("versions/v1"), &v1);
+    let mut c = wg(Some(KEY));
+    c.args(["gallery", "remove", "s39", "--gallery"]).arg(&g);
+    st(&mut c);
+    let o = run(&mut c);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert_eq!(code(&verify_st()), 0);
+    // Behind its back: versions/v1 restored and CURRENT pointed at it (s39 enrolled again).
+    copy_tree(&v1, &g.join("versions/v1"));
+    std::fs::write(g.join("CURRENT"), "v1\n").unwrap();
+    assert_eq!(code(&check(&g, KEY)), 0, "version 1 is correctly signed");
+    let o = verify_st();
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("version 1 is older than version 2") && err.contains("gallery restore"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{}", text(&o));
+    for args in [
+        &["identify"][..],
+        &["gallery", "list"],
+        &["gallery", "check"],
+        &["gallery", "refit"],
+        &["enroll", "--id", "s40"],
+    ] {
+        let mut c = wg(Some(KEY));
+        c.args(args).arg("--gallery").arg(&g);
+        if args[0] == "identify" || args[0] == "enroll" {
+            c.arg(&probe);
+        }
+        st(&mut c);
+        let o = run(&mut c);
+        assert_eq!(code(&o), 2, "{args:?}: {}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("older than"),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    // JSON too.
+    let mut c = wg(Some(KEY));
+    c.args(["verify", "--json", "--claim", "s35", "--gallery"])
+        .arg(&g)
+        .arg(&probe);
+    st(&mut c);
+    let o = run(&mut c);
+    assert_eq!(code(&o), 2);
+    assert!(json(&o)["error"].as_str().unwrap().contains("older than"));
+    // The deliberate restore: audited, then accepted.
+    let mut c = wg(Some(KEY));
+    c.args(["gallery", "restore", "--gallery"])
+        .arg(&g)
+        .arg("--audit")
+        .arg(&audit);
+    st(&mut c);
+    let o = run(&mut c);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let log = std::fs::read_to_string(&audit).unwrap();
+    let last: serde_json::Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();
+    assert_eq!(last["command"], "restore");
+    assert_eq!(last["gallery_version"], 1);
+    assert!(last["reason"].as_str().unwrap().contains("after version 2"));
+    assert_eq!(code(&verify_st()), 0);
+}
+
+/// Keys: short keys (the old 8-byte minimum, the old demo key) are refused, `key new`
+/// writes a 0600 file of 32 random bytes that works, and key files others can read are
+/// refused.
+#[test]
+fn weak_and_exposed_keys_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for weak in [
+        "12345678",
+        "demo-key-not-secret",
+        "0123456789abcdef0123456789abcde",
+    ] {
+        let o = run(wg(Some(weak))
+            .args(["gallery", "list", "--gallery"])
+            .arg(repo().join("gallery")));
+        assert_eq!(code(&o), 2, "{weak}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("expected at least 32") && err.contains("key new"),
+            "{}",
+            text(&o)
+        );
+    }
+    let kf = dir.path().join("gallery.key");
+    let o = run(wg(None).args(["key", "new", "-o"]).arg(&kf));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("wrote "));
+    let o = run(wg(None).args(["key", "new", "-o"]).arg(&kf));
+    assert_eq!(code(&o), 2, "never overwrites: {}", text(&o));
+    let g = dir.path().join("g");
+    let enrol = |kf: &Path| {
+        run(wg(None)
+            .args(["enroll", "--cropped", "--id", "s35", "--gallery"])
+            .arg(&g)
+            .arg("--key-file")
+            .arg(kf)
+            .arg(data().join("s35/1.pgm"))
+            .arg(data().join("s35/2.pgm")))
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&kf).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600);
+        assert_eq!(std::fs::read_to_string(&kf).unwrap().trim().len(), 64);
+        let o = enrol(&kf);
+        assert_eq!(code(&o), 0, "{}", text(&o));
+        std::fs::set_permissions(&kf, std::fs::Permissions::from_mode(0o644)).unwrap();
+        let o = enrol(&kf);
+        assert_eq!(code(&o), 2, "{}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("readable by other users"),
+            "{}",
+            text(&o)
+        );
+    }
 }

@@ -4,6 +4,7 @@ mod bsds;
 mod checkpoint;
 mod classical;
 mod cli_edges;
+mod cli_output;
 mod faces;
 mod shared;
 mod subspace;

@@ -1,0 +1,226 @@
+//! Integration tests: no output failure panics. Every command runs with stdout as a closed
+//! pipe (ends quietly with the exit code it has with a working stdout) and as `/dev/full`
+//! (exit 2, one line on stderr), with and without `--json`; argument errors under `--json`
+//! are one JSON document on stdout.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+/// The demo gallery's key (demo only, printed in the README).
+pub const DEMO_KEY: &str = "wavegate-demo-key-not-a-secret-0123456789";
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn wg(args: &[String]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_wavegate"));
+    c.env("WAVEGATE_KEY", DEMO_KEY);
+    // Each command of the matrix passes --state where it takes one; the others must not
+    // touch the user's state.
+    c.env(
+        "WAVEGATE_STATE",
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli-output-state.json"),
+    );
+    c.stdin(Stdio::null());
+    c.args(args);
+    c
+}
+
+fn show(o: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn no_panic(o: &Output, what: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !err.contains("panicked")
+            && !err.contains("RUST_BACKTRACE")
+            && o.status.code() != Some(101),
+        "{what}: panicked\n{}",
+        show(o)
+    );
+}
+
+/// The commands of the matrix, each run against a fresh copy of the demo gallery.
+fn commands(dir: &Path) -> Vec<Vec<String>> {
+    let g = dir.join("g");
+    copy_dir(&repo().join("gallery"), &g);
+    let state = dir.join("state.json");
+    let probe = repo().join("tests/data/probes/s12_9.pgm");
+    let crop = repo().join("tests/data/checkpoint/s35/1.pgm");
+    let s = |p: &Path| p.display().to_string();
+    let gal = ["--gallery".to_string(), s(&g), "--state".into(), s(&state)];
+    let out = |name: &str| s(&dir.join(name));
+    let mut v: Vec<Vec<String>> = vec![
+        ["verify", "--claim", "s12"].map(String::from).to_vec(),
+        ["verify", "--claim", "s1"].map(String::from).to_vec(),
+        ["identify", "--top", "3"].map(String::from).to_vec(),
+        ["gallery", "list"].map(String::from).to_vec(),
+        ["gallery", "show", "s1"].map(String::from).to_vec(),
+        ["gallery", "check"].map(String::from).to_vec(),
+    ];
+    for c in &mut v {
+        c.extend(gal.iter().cloned());
+        if c[0] == "verify" || c[0] == "identify" {
+            c.push(s(&probe));
+        }
+    }
+    v.push(vec!["detect".into(), s(&crop)]);
+    v.push(vec!["edges".into(), s(&crop), "-o".into(), out("e.png")]);
+    v.push(vec!["wavelet".into(), s(&crop), "-o".into(), out("w.png")]);
+    v.push(
+        [
+            "bench", "edges", "--size", "64x48", "--repeat", "1", "--warmup", "0", "--only",
+            "sobel",
+        ]
+        .map(String::from)
+        .to_vec(),
+    );
+    v.push(vec!["--help".into()]);
+    v.push(vec!["--version".into()]);
+    v.push(vec!["verify".into(), "--no-such-flag".into()]);
+    v.push(vec!["verify".into(), "--gallery".into(), s(&g)]);
+    v
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let t = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &t);
+        } else {
+            std::fs::copy(e.path(), &t).unwrap();
+        }
+    }
+}
+
+#[test]
+fn closed_and_full_stdout_never_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    for base in commands(dir.path()) {
+        for json in [false, true] {
+            let mut args = base.clone();
+            if json {
+                args.push("--json".into());
+            }
+            let what = args.join(" ");
+            let normal = wg(&args).output().unwrap();
+            no_panic(&normal, &what);
+            let want = normal.status.code().unwrap();
+            assert!(want <= 2, "{what}: {}", show(&normal));
+
+            // A closed pipe: the reader end is dropped before the command starts.
+            let (reader, writer) = std::io::pipe().unwrap();
+            drop(reader);
+            let closed = wg(&args)
+                .stdout(writer)
+                .stderr(Stdio::piped())
+                .output()
+                .unwrap();
+            no_panic(&closed, &format!("{what} | (closed)"));
+            assert_eq!(
+                closed.status.code(),
+                Some(want),
+                "{what} | (closed): the exit code of the decision\n{}",
+                show(&closed)
+            );
+            assert!(
+                closed.stderr == normal.stderr || want == 2,
+                "{what} | (closed): quiet (nothing on stderr but what it always says)\n{}",
+                show(&closed)
+            );
+
+            #[cfg(target_os = "linux")]
+            {
+                let full = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open("/dev/full")
+                    .unwrap();
+                let o = wg(&args)
+                    .stdout(full)
+                    .stderr(Stdio::piped())
+                    .output()
+                    .unwrap();
+                no_panic(&o, &format!("{what} > /dev/full"));
+                let err = String::from_utf8_lossy(&o.stderr);
+                if normal.stdout.is_empty() {
+                    assert_eq!(
+                        o.status.code(),
+                        Some(want),
+                        "{what} > /dev/full\n{}",
+                        show(&o)
+                    );
+                } else {
+                    assert_eq!(o.status.code(), Some(2), "{what} > /dev/full\n{}", show(&o));
+                    assert!(
+                        err.contains("cannot write to stdout") || want == 2,
+                        "{what} > /dev/full: says so\n{}",
+                        show(&o)
+                    );
+                }
+                if o.status.code() == Some(2) && !err.contains("Usage:") {
+                    assert_eq!(
+                        err.trim_end().lines().count(),
+                        1,
+                        "{what}: one line\n{}",
+                        show(&o)
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn argument_errors_under_json_are_json() {
+    for args in [
+        &["--json", "verify", "--gallery", "g", "x.png"][..],
+        &["verify", "--gallery", "g", "x.png", "--json"][..],
+        &["verify", "--no-such-flag", "--json"][..],
+        &["--json", "no-such-command"][..],
+        &[
+            "identify",
+            "--top",
+            "0",
+            "--gallery",
+            "g",
+            "x.png",
+            "--json",
+        ][..],
+    ] {
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        let o = wg(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}\n{}", show(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: not JSON ({e})\n{}", show(&o)));
+        let msg = v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{args:?}: no error\n{}", show(&o)));
+        assert!(
+            !msg.is_empty() && !msg.contains('\n'),
+            "{args:?}: one line: {msg:?}"
+        );
+        assert_eq!(
+            String::from_utf8_lossy(&o.stdout)
+                .trim_end()
+                .lines()
+                .count(),
+            1
+        );
+    }
+    // Without --json, clap's text stays (with its usage line), still exit 2.
+    let o = wg(&["verify".into(), "--no-such-flag".into()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(o.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Usage:"));
+}
