@@ -178,6 +178,27 @@ pub enum Error {
         /// The state file that recorded it.
         state: PathBuf,
     },
+    /// An image offered to a cropped-mode gallery does not have the size and shape of its
+    /// face crops (for example a whole camera frame).
+    #[error(
+        "{path}: the gallery is in cropped mode (face crops of {crop_width}x{crop_height}, no \
+         detection) and {image} is {width}x{height}, far from that size or shape; expected a \
+         face crop like the enrolled ones"
+    )]
+    CropGeometry {
+        /// The gallery directory.
+        path: PathBuf,
+        /// The image, as given.
+        image: String,
+        /// Its width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// The enrolled crops' width.
+        crop_width: u32,
+        /// The enrolled crops' height.
+        crop_height: u32,
+    },
     /// A stored file (gallery, model, fixture) is damaged or inconsistent.
     #[error("{path}: {reason}")]
     Corrupt {

@@ -193,6 +193,39 @@ pub(super) fn print_report(report: &ChangeReport) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Largest side of an image that looks like a face crop rather than a camera frame.
+const CROP_LIKE_MAX_SIDE: u32 = 256;
+
+/// For a frame-mode gallery where no image had a face: the face sizes searched, and
+/// `--cropped` when every image is small like a face crop.
+fn crop_hint(
+    mode: AcquisitionMode,
+    skipped: &[SkippedImage],
+    total: usize,
+    images: &[PathBuf],
+) -> Option<String> {
+    let failures = skipped.iter().filter(|s| s.failure_to_enrol).count();
+    if mode != AcquisitionMode::Frame || total == 0 || failures < total {
+        return None;
+    }
+    let d = wavegate::face::DetectOptions::default();
+    let searched = format!(
+        "no face found in any image; faces of {}-{} px were searched in whole frames",
+        d.min_face, d.max_face
+    );
+    let crop_like = images
+        .iter()
+        .all(|p| image::image_dimensions(p).is_ok_and(|(w, h)| w.max(h) <= CROP_LIKE_MAX_SIDE));
+    Some(if crop_like {
+        format!(
+            "{searched}; every image is at most {CROP_LIKE_MAX_SIDE} px a side, like a face \
+             crop: for pre-cropped faces enrol into a new gallery with --cropped"
+        )
+    } else {
+        searched
+    })
+}
+
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let people = people(&args)?;
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
@@ -207,6 +240,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         None => AcquisitionMode::Frame,
     };
     let total: usize = people.iter().map(|p| p.images.len()).sum();
+    let all_images: Vec<PathBuf> = people.iter().flat_map(|p| p.images.clone()).collect();
     let bar = if json {
         ProgressBar::hidden()
     } else {
@@ -258,6 +292,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             errln!("skipped {}: {}", s.image, s.reason);
         }
     }
+    let hint = crop_hint(mode, &skipped, total, &all_images);
     skipped.append(&mut report.skipped);
     if json {
         outln!(
@@ -274,6 +309,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 "thresholds": report.thresholds,
                 "model": report.model,
                 "note": report.note,
+                "hint": hint,
             })
         );
     } else {
@@ -287,6 +323,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             );
         }
         outln!("failures to enrol (no usable face): {failures} of {total} image(s)");
+        if let Some(h) = &hint {
+            outln!("hint: {h}");
+        }
         if report.changed {
             print_report(&report)?;
         } else {

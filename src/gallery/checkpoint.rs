@@ -30,10 +30,10 @@ use serde::{Serialize, Serializer};
 use crate::SCHEMA_VERSION;
 use crate::error::{Error, Result};
 use crate::face::{FaceBox, FacePipeline, PipelineOptions, features};
-use crate::gallery::Gallery;
 use crate::gallery::audit::{self, AUDIT_FILE, AuditRecord};
 use crate::gallery::clock::now_rfc3339;
 use crate::gallery::integrity::sha256_hex;
+use crate::gallery::{CropSize, Gallery};
 use crate::matcher::StaffId;
 use crate::plane::Plane;
 
@@ -265,6 +265,7 @@ pub struct Checkpoint {
     audit_path: PathBuf,
     audit_policy: AuditPolicy,
     last_audited: Option<DecisionKey>,
+    crop_geometry: Option<CropSize>,
 }
 
 impl Checkpoint {
@@ -274,7 +275,9 @@ impl Checkpoint {
             AuditLog::InGallery => gallery.root().join(AUDIT_FILE),
             AuditLog::File(p) => p,
         };
+        let crop_geometry = CropSize::of_gallery(&gallery)?;
         Ok(Checkpoint {
+            crop_geometry,
             gallery,
             pipeline: FacePipeline::new(options.pipeline)?,
             template: Vec::new(),
@@ -310,7 +313,16 @@ impl Checkpoint {
     }
 
     /// Finds the face in the gallery's acquisition mode and projects it; `Ok(None)` = no face.
-    fn probe(&mut self, image: &Plane<u8>) -> Result<Option<(FaceBox, usize)>> {
+    fn probe(&mut self, probe: &Probe<'_>) -> Result<Option<(FaceBox, usize)>> {
+        let image = probe.image;
+        if let Some(g) = &self.crop_geometry {
+            g.check(
+                self.gallery.root(),
+                probe.source,
+                image.width() as u32,
+                image.height() as u32,
+            )?;
+        }
         let Some(face) = self
             .pipeline
             .normalise(image, self.gallery.acquisition().into())?
@@ -380,7 +392,7 @@ impl Checkpoint {
             gallery_version: self.gallery.version(),
             image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(probe.image)? else {
+        let Some((face, faces_found)) = self.probe(probe)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };
@@ -449,7 +461,7 @@ impl Checkpoint {
             gallery_version: self.gallery.version(),
             image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(probe.image)? else {
+        let Some((face, faces_found)) = self.probe(probe)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };

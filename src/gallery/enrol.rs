@@ -15,7 +15,6 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::face::{FacePipeline, NormalisedFace, features};
-use crate::gallery::Gallery;
 use crate::gallery::calibrate::{self, DEFAULT_TARGET_FMR};
 use crate::gallery::checkpoint::Probe;
 use crate::gallery::clock::now_rfc3339;
@@ -26,6 +25,7 @@ use crate::gallery::manifest::{
     Thresholds,
 };
 use crate::gallery::store::Store;
+use crate::gallery::{CropSize, Gallery};
 use crate::imageio::{Limits, decode_grey};
 use crate::matcher::StaffId;
 use crate::plane::Plane;
@@ -266,6 +266,26 @@ pub fn enrol(
             gallery: base.mode.to_string(),
             images: mode.to_string(),
         });
+    }
+    if mode == AcquisitionMode::Cropped {
+        // The crops must look like the enrolled ones (or, for a new gallery, like the
+        // first one given): a whole frame must not be enrolled as a crop.
+        let reference = match current.as_ref().map(CropSize::of_gallery).transpose()? {
+            Some(Some(g)) => Some(g),
+            _ => people
+                .iter()
+                .flat_map(|p| &p.images)
+                .next()
+                .map(|a| CropSize {
+                    width: a.face.face.width,
+                    height: a.face.face.height,
+                }),
+        };
+        if let Some(g) = reference {
+            for a in people.iter().flat_map(|p| &p.images) {
+                g.check(root, &a.source, a.face.face.width, a.face.face.height)?;
+            }
+        }
     }
     let mut owner_of: HashMap<String, String> = HashMap::new();
     for (id, (rec, _)) in &base.working {

@@ -31,6 +31,7 @@ mod checkpoint;
 mod clock;
 mod codec;
 mod enrol;
+mod geometry;
 mod integrity;
 mod manifest;
 mod rollback;
@@ -51,6 +52,7 @@ pub use enrol::{
     AcceptedImage, AddedImages, ChangeReport, EnrolOptions, PersonEnrolment, Prepared, ProbeImage,
     SkippedImage, enrol, prepare_image, read_image, refit, remove,
 };
+pub use geometry::{CropSize, MAX_ASPECT_RATIO, MAX_SCALE};
 pub use integrity::{GENERATED_KEY_BYTES, KEY_ENV, Key, MIN_KEY_BYTES, sha256_hex};
 pub use manifest::{
     AcquisitionMode, ImageRecord, Manifest, ModelInfo, StaffRecord, ThresholdSource, Thresholds,

@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
 const KEY: &str = "test-key-for-checkpoint-0123456789abcdef";
-use super::cli_output::DEMO_KEY;
+use super::cli_output::{DEMO_KEY, copy_dir};
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_wavegate")
@@ -1033,19 +1033,6 @@ fn json_field_names_match_the_readme() {
     assert_eq!(json(&o)["schema_version"], wavegate::SCHEMA_VERSION);
 }
 
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let t = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_tree(&e.path(), &t);
-        } else {
-            std::fs::copy(e.path(), &t).unwrap();
-        }
-    }
-}
-
 /// Rollback: an older, correctly signed version put back behind the checkpoint's back is
 /// refused (exit 2) by every command that reads the gallery, until an administrator
 /// accepts it with `gallery restore`, which is audited.
@@ -1073,7 +1060,7 @@ fn rolled_back_gallery_is_refused_until_restored() {
     assert_eq!(code(&verify_st()), 0);
     // Keep a copy of version 1, then remove s39 (version 2) through the checkpoint's state.
     let v1 = dir.path().join("v1-copy");
-    copy_tree(&g.join("versions/v1"), &v1);
+    copy_dir(&g.join("versions/v1"), &v1);
     let mut c = wg(Some(KEY));
     c.args(["gallery", "remove", "s39", "--gallery"]).arg(&g);
     st(&mut c);
@@ -1081,7 +1068,7 @@ fn rolled_back_gallery_is_refused_until_restored() {
     assert_eq!(code(&o), 0, "{}", text(&o));
     assert_eq!(code(&verify_st()), 0);
     // Behind its back: versions/v1 restored and CURRENT pointed at it (s39 enrolled again).
-    copy_tree(&v1, &g.join("versions/v1"));
+    copy_dir(&v1, &g.join("versions/v1"));
     std::fs::write(g.join("CURRENT"), "v1\n").unwrap();
     assert_eq!(code(&check(&g, KEY)), 0, "version 1 is correctly signed");
     let o = verify_st();
@@ -1195,4 +1182,77 @@ fn weak_and_exposed_keys_are_refused() {
             text(&o)
         );
     }
+}
+
+/// Writes a `w`×`h` grey PGM (a smooth gradient) at `path`.
+fn write_pgm(path: &Path, w: usize, h: usize) {
+    let mut bytes = format!("P5\n{w} {h}\n255\n").into_bytes();
+    bytes.extend((0..w * h).map(|i| ((i % w) * 255 / w) as u8));
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// Mode guards: a cropped-mode gallery refuses whole frames (exit 2, naming the mode) for
+/// verify, identify and enroll, and changes nothing; enrolling crops into a whole-frame
+/// gallery says which face sizes were searched and suggests --cropped.
+#[test]
+fn mode_guards_refuse_frames_as_crops_and_suggest_cropped() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = small_gallery(dir.path());
+    let frame = dir.path().join("frame.pgm");
+    write_pgm(&frame, 320, 243);
+    let before = snapshot(&g);
+    let audit = dir.path().join("audit.log");
+    for args in [&["verify", "--claim", "s35"][..], &["identify"]] {
+        for json_flag in [false, true] {
+            let mut c = wg(Some(KEY));
+            c.args(args)
+                .arg("--gallery")
+                .arg(&g)
+                .arg("--audit")
+                .arg(&audit)
+                .arg(&frame);
+            if json_flag {
+                c.arg("--json");
+            }
+            let o = run(&mut c);
+            assert_eq!(code(&o), 2, "{args:?}: {}", text(&o));
+            let msg = if json_flag {
+                json(&o)["error"].as_str().unwrap().to_string()
+            } else {
+                String::from_utf8_lossy(&o.stderr).into_owned()
+            };
+            assert!(
+                msg.contains("cropped mode") && msg.contains("320x243") && msg.contains("92x112"),
+                "{args:?}: {}",
+                text(&o)
+            );
+        }
+    }
+    let o = run(wg(Some(KEY))
+        .args(["enroll", "--id", "s35", "--gallery"])
+        .arg(&g)
+        .arg(&frame));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("cropped mode"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(snapshot(&g), before, "nothing changed");
+    assert!(!audit.exists(), "no decision was made");
+
+    // The converse: face crops offered to a whole-frame gallery.
+    let fg = dir.path().join("frames");
+    let o = run(wg(Some(KEY))
+        .args(["enroll", "--json", "--id", "s35", "--gallery"])
+        .arg(&fg)
+        .arg(data().join("s35/1.pgm"))
+        .arg(data().join("s35/2.pgm")));
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let hint = json(&o)["hint"].as_str().unwrap_or_default().to_string();
+    assert!(
+        hint.contains("px were searched") && hint.contains("--cropped"),
+        "{}",
+        text(&o)
+    );
 }
