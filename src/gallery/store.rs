@@ -33,6 +33,8 @@ pub(super) const VERSIONS_DIR: &str = "versions";
 pub(super) const TAG_FILE: &str = "TAG";
 /// Largest stored file accepted when reading (a damaged size must not exhaust memory).
 pub(super) const MAX_FILE_BYTES: u64 = 256 << 20;
+/// The largest gallery version read, all files together (checked before reading any).
+pub(super) const MAX_GALLERY_BYTES: u64 = 1 << 30;
 /// Deepest directory nesting inside a version.
 const MAX_DEPTH: usize = 3;
 /// How often a reader re-reads the pointer when its version vanished under it.
@@ -182,7 +184,11 @@ impl Store {
         let rel = format!("{VERSIONS_DIR}/v{version}");
         let dir = self.root.join(&rel);
         let mut files = BTreeMap::new();
-        self.walk(&dir, "", 0, &mut files)?;
+        // First only the sizes, so that an oversized gallery is refused before reading.
+        let mut total = 0;
+        self.walk(&dir, "", 0, None, &mut total)?;
+        let mut total = 0;
+        self.walk(&dir, "", 0, Some(&mut files), &mut total)?;
         let tag = files.remove(TAG_FILE).map(|bytes| {
             serde_json::from_slice::<TagRecord>(&bytes).unwrap_or(TagRecord {
                 algorithm: "unreadable TAG file".into(),
@@ -204,7 +210,8 @@ impl Store {
         dir: &Path,
         prefix: &str,
         depth: usize,
-        out: &mut BTreeMap<String, Vec<u8>>,
+        mut out: Option<&mut BTreeMap<String, Vec<u8>>>,
+        total: &mut u64,
     ) -> std::result::Result<(), ReadError> {
         let entries = fs::read_dir(dir).map_err(|e| ReadError::from_io(dir, e))?;
         for entry in entries {
@@ -228,7 +235,13 @@ impl Store {
                         reason: "directories nested too deep".into(),
                     }));
                 }
-                self.walk(&path, &format!("{rel}/"), depth + 1, out)?;
+                self.walk(
+                    &path,
+                    &format!("{rel}/"),
+                    depth + 1,
+                    out.as_deref_mut(),
+                    total,
+                )?;
             } else if ft.is_file() {
                 let len = entry
                     .metadata()
@@ -240,8 +253,20 @@ impl Store {
                         reason: format!("file has {len} bytes, over the limit of {MAX_FILE_BYTES}"),
                     }));
                 }
-                let bytes = fs::read(&path).map_err(|e| ReadError::from_io(&path, e))?;
-                out.insert(rel, bytes);
+                *total = total.saturating_add(len);
+                if *total > MAX_GALLERY_BYTES {
+                    return Err(ReadError::Other(Error::Corrupt {
+                        path: dir.to_path_buf(),
+                        reason: format!(
+                            "gallery version holds more than {MAX_GALLERY_BYTES} bytes in all, \
+                             over the limit"
+                        ),
+                    }));
+                }
+                if let Some(out) = out.as_deref_mut() {
+                    let bytes = fs::read(&path).map_err(|e| ReadError::from_io(&path, e))?;
+                    out.insert(rel, bytes);
+                }
             } else {
                 return Err(ReadError::Other(Error::Corrupt {
                     path,
@@ -642,5 +667,24 @@ mod tests {
             );
         }
         assert!(store.current_version().unwrap().is_none());
+    }
+
+    /// Regression: the whole-gallery size is capped, checked from the sizes before any
+    /// file is read (sparse files: no disk used).
+    #[test]
+    fn oversized_gallery_is_refused_before_reading() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path());
+        store.lock().unwrap().commit(1, &files(1), &key()).unwrap();
+        let vdir = dir.path().join(VERSIONS_DIR).join("v1");
+        for i in 0..5 {
+            let f = fs::File::create(vdir.join(format!("big{i}"))).unwrap();
+            f.set_len(MAX_FILE_BYTES - 1).unwrap();
+        }
+        let e = store.read(&key()).unwrap_err();
+        assert!(
+            e.to_string().contains("bytes in all, over the limit"),
+            "{e}"
+        );
     }
 }
