@@ -190,6 +190,9 @@ pub(super) fn print_report(report: &ChangeReport) -> anyhow::Result<()> {
         report.images,
         threshold_text(&report.thresholds)
     );
+    if let Some(w) = report.thresholds.warning() {
+        outln!("warning: {w}");
+    }
     Ok(())
 }
 
@@ -310,6 +313,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 "model": report.model,
                 "note": report.note,
                 "hint": hint,
+                "warning": report.thresholds.warning(),
             })
         );
     } else {

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::Subcommand;
 use serde_json::json;
 use wavegate::gallery as enrol;
-use wavegate::gallery::{EnrolOptions, Gallery};
+use wavegate::gallery::{EnrolOptions, Gallery, StaffRecord};
 use wavegate::matcher::StaffId;
 
 use super::enroll::{print_report, threshold_text};
@@ -53,7 +53,14 @@ pub enum GalleryCommand {
         common: Common,
     },
     /// Check integrity: the tag, every file the manifest names and its SHA-256, model, templates, crops.
-    Check(Common),
+    Check {
+        #[command(flatten)]
+        common: Common,
+        /// Also exit 1 when the threshold is not usable as calibrated (too few impostor
+        /// scores, or a cross-validated FMR above the target).
+        #[arg(long)]
+        strict: bool,
+    },
     /// Refit the model and recalibrate the threshold from the stored crops.
     Refit {
         #[command(flatten)]
@@ -82,9 +89,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             c.state.check(&g)?;
             let m = g.manifest();
             if json {
-                let staff: Vec<_> = m
-                    .staff
-                    .iter()
+                let staff: Vec<_> = natural_order(&m.staff)
+                    .into_iter()
                     .map(|s| {
                         json!({"staff_id": s.id, "name": s.name, "role": s.role,
                                "images": s.images.len(), "enrolled": s.enrolled})
@@ -101,7 +107,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     m.acquisition,
                     m.staff.len()
                 );
-                for s in &m.staff {
+                for s in natural_order(&m.staff) {
                     outln!(
                         "{:<16} {:<24} {:<12} {:>3} image(s)  enrolled {}",
                         s.id,
@@ -141,6 +147,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         "staff_count": m.staff.len(),
                         "staff": person,
                         "thresholds": t,
+                        "warning": t.warning(),
                     })
                 );
             } else {
@@ -172,7 +179,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         model.classes
                     );
                 }
-                outln!("threshold  {}", threshold_text(t));
+                let text = threshold_text(t);
+                outln!(
+                    "threshold  {}",
+                    text.strip_prefix("threshold ").unwrap_or(&text)
+                );
+                if let Some(w) = t.warning() {
+                    outln!("warning    {w}");
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -190,16 +204,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        GalleryCommand::Check(c) => {
+        GalleryCommand::Check { common: c, strict } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             c.state.check_existing(&c.gallery, &key)?;
             let report = wavegate::gallery::check(&c.gallery, &key)?;
+            let warning = Gallery::open(&c.gallery, &key)?.thresholds().warning();
             if json {
                 outln!(
                     "{}",
                     json!({"ok": true, "gallery_version": report.gallery_version,
                            "staff": report.staff, "images": report.images, "files": report.files,
-                           "key_id": report.key_id, "leftovers": report.leftovers})
+                           "key_id": report.key_id, "leftovers": report.leftovers,
+                           "warning": warning})
                 );
             } else {
                 outln!(
@@ -217,8 +233,15 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         report.leftovers.join(", ")
                     );
                 }
+                if let Some(w) = &warning {
+                    outln!("warning: {w}");
+                }
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(if strict && warning.is_some() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         GalleryCommand::Refit { common: c, fmr } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
@@ -258,5 +281,60 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+    }
+}
+
+/// Staff in natural id order (s1, s2, s10), for listing.
+fn natural_order(staff: &[StaffRecord]) -> Vec<&StaffRecord> {
+    let mut v: Vec<&StaffRecord> = staff.iter().collect();
+    v.sort_by(|a, b| natural_cmp(&a.id, &b.id));
+    v
+}
+
+/// Compares ids with runs of digits compared as numbers ("s2" < "s10").
+fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    fn parts(s: &str) -> Vec<(bool, &str)> {
+        let mut out = Vec::new();
+        let mut start = 0;
+        let bytes = s.as_bytes();
+        for i in 1..=bytes.len() {
+            if i == bytes.len() || bytes[i].is_ascii_digit() != bytes[start].is_ascii_digit() {
+                out.push((bytes[start].is_ascii_digit(), &s[start..i]));
+                start = i;
+            }
+        }
+        out
+    }
+    let (pa, pb) = (parts(a), parts(b));
+    for (x, y) in pa.iter().zip(&pb) {
+        let o = match (x, y) {
+            ((true, x), (true, y)) => {
+                let (tx, ty) = (x.trim_start_matches('0'), y.trim_start_matches('0'));
+                tx.len()
+                    .cmp(&ty.len())
+                    .then_with(|| tx.cmp(ty))
+                    .then_with(|| x.len().cmp(&y.len()))
+            }
+            ((_, x), (_, y)) => x.cmp(y),
+        };
+        if o.is_ne() {
+            return o;
+        }
+    }
+    pa.len().cmp(&pb.len()).then_with(|| a.cmp(b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::natural_cmp;
+
+    #[test]
+    fn ids_sort_naturally() {
+        let mut ids = vec!["s10", "s2", "s1", "a", "s02", "s1b", "s1a", "b7", "b10", ""];
+        ids.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(
+            ids,
+            ["", "a", "b7", "b10", "s1", "s1a", "s1b", "s2", "s02", "s10"]
+        );
     }
 }

@@ -19,7 +19,7 @@ pub struct Args {
     /// The probe image (a camera frame, or a face crop for a cropped-mode gallery).
     #[arg(value_name = "IMAGE")]
     pub image: PathBuf,
-    /// Most candidates listed.
+    /// Candidates listed: the K best scores, each marked passes / below threshold.
     #[arg(long, value_name = "K", default_value = "5")]
     pub top: NonZeroUsize,
     /// File holding the gallery key (default: the WAVEGATE_KEY environment variable).
@@ -49,17 +49,22 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 writeln!(
                     stdout,
                     "identified: {} candidate(s) at or above threshold {:.4}; {face}",
-                    out.candidates.len(),
+                    out.candidates.iter().filter(|c| c.passes).count(),
                     out.threshold
                 )?;
                 for (i, c) in out.candidates.iter().enumerate() {
                     writeln!(
                         stdout,
-                        "  {}. {} ({}) score {:.4}",
+                        "  {}. {} ({}) score {:.4} {}",
                         i + 1,
                         c.staff_id,
                         c.name,
-                        c.score
+                        c.score,
+                        if c.passes {
+                            "passes"
+                        } else {
+                            "below threshold"
+                        }
                     )?;
                 }
             }
@@ -74,6 +79,16 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     reason.as_deref().unwrap_or("nobody matches"),
                     out.threshold
                 )?;
+                for (i, c) in out.candidates.iter().enumerate() {
+                    writeln!(
+                        stdout,
+                        "  {}. {} ({}) score {:.4} below threshold",
+                        i + 1,
+                        c.staff_id,
+                        c.name,
+                        c.score
+                    )?;
+                }
             }
         }
     }

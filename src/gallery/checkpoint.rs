@@ -189,6 +189,8 @@ pub struct Candidate {
     pub name: String,
     /// Best cosine similarity to that person's templates.
     pub score: f32,
+    /// Whether the score reaches the threshold.
+    pub passes: bool,
 }
 
 /// The outcome of [`Checkpoint::identify`]; its JSON is what `wavegate identify --json`
@@ -199,7 +201,8 @@ pub struct IdentifyOutcome {
     pub schema_version: u32,
     /// Identified or unknown.
     pub decision: IdentifyDecision,
-    /// Candidates at or above the threshold, best first, at most `top`.
+    /// The `top` best-scoring enrolled people, best first, each with whether it passes the
+    /// threshold (the decision is "identified" when the first one passes).
     pub candidates: Vec<Candidate>,
     /// The closest enrolled person even when under the threshold (`None` without a face or
     /// when nobody is enrolled), for the audit log and for tuning.
@@ -480,21 +483,17 @@ impl Checkpoint {
                 .staff(id)
                 .map_or_else(String::new, |s| s.name.clone())
         };
-        out.best = ranked.first().map(|m| Candidate {
-            staff_id: m.staff_id.clone(),
-            name: name_of(&m.staff_id),
-            score: m.score,
-        });
         out.candidates = ranked
             .iter()
-            .filter(|m| m.score >= threshold)
             .map(|m| Candidate {
                 staff_id: m.staff_id.clone(),
                 name: name_of(&m.staff_id),
                 score: m.score,
+                passes: m.score >= threshold,
             })
             .collect();
-        if out.candidates.is_empty() {
+        out.best = out.candidates.first().cloned();
+        if !out.candidates.iter().any(|c| c.passes) {
             out.reason = Some(RejectReason::BelowThreshold);
         } else {
             out.decision = IdentifyDecision::Identified;

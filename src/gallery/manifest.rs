@@ -247,6 +247,29 @@ pub struct Thresholds {
 }
 
 impl Thresholds {
+    /// A plain warning when the threshold is not usable as calibrated: too few impostor
+    /// scores (a conservative default was used), or a cross-validated FMR above the
+    /// target; `None` when it is fine.
+    pub fn warning(&self) -> Option<String> {
+        if self.source == ThresholdSource::ConservativeDefault
+            || self.impostor_scores < self.impostor_scores_needed
+        {
+            return Some(format!(
+                "the gallery is too small to calibrate its threshold: {} impostor scores, {} \
+                 needed for a false-match rate of {}; enrol more people",
+                self.impostor_scores, self.impostor_scores_needed, self.target_fmr
+            ));
+        }
+        match self.measured_fmr {
+            Some(f) if f > self.target_fmr => Some(format!(
+                "the cross-validated false-match rate {f:.4} is above the target {}: the \
+                 threshold does not hold on this gallery; enrol more people or images",
+                self.target_fmr
+            )),
+            _ => None,
+        }
+    }
+
     /// Parses a thresholds record, checking that the numbers are in range.
     pub fn from_json(bytes: &[u8], path: &std::path::Path) -> Result<Self> {
         let corrupt = |reason: String| Error::Corrupt {

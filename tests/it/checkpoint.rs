@@ -1256,3 +1256,79 @@ fn mode_guards_refuse_frames_as_crops_and_suggest_cropped() {
         text(&o)
     );
 }
+
+/// identify --top K lists the K best with scores and a pass flag (the decision unchanged);
+/// a small gallery warns in enroll, gallery show and gallery check (exit 1 with --strict),
+/// in JSON too; gallery list sorts ids naturally; gallery show says "threshold" once.
+#[test]
+fn top_k_small_gallery_warning_natural_sort() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("g");
+    let o = run(wg(Some(KEY))
+        .args(["enroll", "--cropped", "--gallery"])
+        .arg(&g)
+        .arg("--from-dir")
+        .arg(data()));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("warning: the gallery is too small"),
+        "{}",
+        text(&o)
+    );
+    let audit = dir.path().join("audit.log");
+    let o = run(wg(Some(KEY))
+        .args(["identify", "--json", "--top", "3", "--gallery"])
+        .arg(&g)
+        .arg("--audit")
+        .arg(&audit)
+        .arg(data().join("s35/1.pgm")));
+    let v = json(&o);
+    let c = v["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 3, "{}", text(&o));
+    let scores: Vec<f64> = c.iter().map(|c| c["score"].as_f64().unwrap()).collect();
+    assert!(scores.windows(2).all(|w| w[0] >= w[1]));
+    let t = v["threshold"].as_f64().unwrap();
+    for c in c {
+        assert_eq!(
+            c["passes"].as_bool().unwrap(),
+            c["score"].as_f64().unwrap() >= t
+        );
+    }
+    assert_eq!(
+        v["decision"] == "identified",
+        c.iter().any(|c| c["passes"] == true)
+    );
+    let o = run(wg(Some(KEY)).args(["gallery", "show", "--gallery"]).arg(&g));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(!out.contains("threshold  threshold"), "{out}");
+    assert!(out.contains("warning    the gallery is too small"), "{out}");
+    let o = run(wg(Some(KEY))
+        .args(["gallery", "show", "--json", "--gallery"])
+        .arg(&g));
+    assert!(json(&o)["warning"].as_str().unwrap().contains("too small"));
+    let o = run(wg(Some(KEY))
+        .args(["gallery", "check", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let o = run(wg(Some(KEY))
+        .args(["gallery", "check", "--strict", "--json", "--gallery"])
+        .arg(&g));
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(json(&o)["warning"].as_str().unwrap().contains("too small"));
+    // The demo gallery's threshold is calibrated: no warning, --strict passes.
+    let o = run(wg(Some(DEMO_KEY))
+        .args(["gallery", "check", "--strict", "--gallery"])
+        .arg(repo().join("gallery")));
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let o = run(wg(Some(DEMO_KEY))
+        .args(["gallery", "list", "--json", "--gallery"])
+        .arg(repo().join("gallery")));
+    let ids: Vec<String> = json(&o)["staff"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["staff_id"].as_str().unwrap().to_string())
+        .collect();
+    let want: Vec<String> = (1..=20).map(|i| format!("s{i}")).collect();
+    assert_eq!(ids, want);
+}
