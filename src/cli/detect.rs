@@ -42,8 +42,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let frame = read_grey(&args.image, &Limits::default())?;
     let mut detector = FaceDetector::new(options)?;
     let boxes = detector.detect(&frame)?;
+    let to_stdout = args.output.as_deref().is_some_and(|o| o.as_os_str() == "-");
     if let Some(out) = &args.output {
         draw(&frame, &boxes, out)?;
+        if !json && !to_stdout {
+            outln!("wrote {}", out.display());
+        }
     }
     let timing = match args.repeat {
         Some(n) => Some(time_runs(&args.image, options, n)?),
@@ -72,6 +76,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             options.min_face,
             options.max_face
         );
+    } else if !json && to_stdout {
+        for (i, b) in boxes.iter().enumerate() {
+            errln!(
+                "face {}: x {} y {} width {} height {} score {:.2}",
+                i + 1,
+                b.x,
+                b.y,
+                b.width,
+                b.height,
+                b.score
+            );
+        }
     } else if !json {
         for (i, b) in boxes.iter().enumerate() {
             outln!(
@@ -146,6 +162,43 @@ fn draw(
             }
         }
     }
-    write_png_rgb(out, &rgb).with_context(|| format!("writing {}", out.display()))?;
+    write_overlay(&rgb, out)
+}
+
+/// Writes the overlay in the format its extension names (PNG, JPEG, BMP, TIFF, GIF, PNM),
+/// or as PNG on stdout for `-`; any other extension is refused before writing.
+fn write_overlay(rgb: &image::RgbImage, out: &std::path::Path) -> anyhow::Result<()> {
+    use image::ImageFormat;
+    if out.as_os_str() == "-" {
+        let mut bytes = Vec::new();
+        rgb.write_to(&mut std::io::Cursor::new(&mut bytes), ImageFormat::Png)
+            .with_context(|| "encoding the overlay as PNG".to_string())?;
+        std::io::Write::write_all(&mut super::out::stdout(), &bytes)?;
+        return Ok(());
+    }
+    let format = ImageFormat::from_path(out).ok().filter(|f| {
+        matches!(
+            f,
+            ImageFormat::Png
+                | ImageFormat::Jpeg
+                | ImageFormat::Bmp
+                | ImageFormat::Tiff
+                | ImageFormat::Gif
+                | ImageFormat::Pnm
+        )
+    });
+    match format {
+        Some(ImageFormat::Png) => {
+            write_png_rgb(out, rgb).with_context(|| format!("writing {}", out.display()))?
+        }
+        Some(f) => rgb
+            .save_with_format(out, f)
+            .with_context(|| format!("writing {}", out.display()))?,
+        None => anyhow::bail!(
+            "{}: unknown output format (expected .png, .jpg, .jpeg, .bmp, .tif, .tiff, .gif, \
+             .pgm/.ppm, or - for PNG on stdout)",
+            out.display()
+        ),
+    }
     Ok(())
 }

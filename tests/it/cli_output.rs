@@ -225,3 +225,46 @@ fn argument_errors_under_json_are_json() {
     assert!(o.stdout.is_empty());
     assert!(String::from_utf8_lossy(&o.stderr).contains("Usage:"));
 }
+
+/// detect -o: says "wrote", writes the format the extension names, `-` is PNG on stdout,
+/// an unknown extension is refused (exit 2, nothing written).
+#[test]
+fn detect_output_format_by_extension_and_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    let frame = dir.path().join("frame.pgm");
+    let (w, h) = (160usize, 120usize);
+    let mut bytes = format!("P5\n{w} {h}\n255\n").into_bytes();
+    bytes.extend((0..w * h).map(|i| (i % 251) as u8));
+    std::fs::write(&frame, bytes).unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let jpg = dir.path().join("boxes.jpg");
+    let o = wg(&["detect".into(), s(&frame), "-o".into(), s(&jpg)])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "{}",
+        show(&o)
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(&format!("wrote {}", s(&jpg))),
+        "{}",
+        show(&o)
+    );
+    assert_eq!(
+        &std::fs::read(&jpg).unwrap()[..2],
+        &[0xFF, 0xD8],
+        "JPEG bytes"
+    );
+    let o = wg(&["detect".into(), s(&frame), "-o".into(), "-".into()])
+        .output()
+        .unwrap();
+    assert_eq!(&o.stdout[..8], b"\x89PNG\r\n\x1a\n", "{}", show(&o));
+    assert!(!Path::new("-").exists());
+    let bad = dir.path().join("boxes.xyz");
+    let o = wg(&["detect".into(), s(&frame), "-o".into(), s(&bad)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", show(&o));
+    assert!(!bad.exists());
+}
