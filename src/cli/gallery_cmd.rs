@@ -1,16 +1,17 @@
 //! `wavegate gallery`: list, show, remove, check and refit a gallery.
 
+use super::out::outln;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Subcommand;
 use serde_json::json;
 use wavegate::gallery as enrol;
-use wavegate::gallery::{EnrolOptions, Gallery};
+use wavegate::gallery::{EnrolOptions, Gallery, StaffRecord};
 use wavegate::matcher::StaffId;
 
 use super::enroll::{print_report, threshold_text};
-use super::verify::resolve_key;
+use super::verify::{StateArg, resolve_key};
 
 /// Arguments of `wavegate gallery`.
 #[derive(Debug, clap::Args)]
@@ -28,6 +29,8 @@ pub struct Common {
     /// File holding the gallery key (default: the WAVEGATE_KEY environment variable).
     #[arg(long, value_name = "FILE")]
     pub key_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub state: StateArg,
 }
 
 /// The gallery subcommands.
@@ -50,7 +53,14 @@ pub enum GalleryCommand {
         common: Common,
     },
     /// Check integrity: the tag, every file the manifest names and its SHA-256, model, templates, crops.
-    Check(Common),
+    Check {
+        #[command(flatten)]
+        common: Common,
+        /// Also exit 1 when the threshold is not usable as calibrated (too few impostor
+        /// scores, or a cross-validated FMR above the target).
+        #[arg(long)]
+        strict: bool,
+    },
     /// Refit the model and recalibrate the threshold from the stored crops.
     Refit {
         #[command(flatten)]
@@ -59,6 +69,16 @@ pub enum GalleryCommand {
         #[arg(long, value_name = "RATE")]
         fmr: Option<f64>,
     },
+    /// Accept the gallery's live version although it is older than the newest accepted
+    /// before (after deliberately putting a backup back): records it in the state file and
+    /// appends a "restore" line to the audit log.
+    Restore {
+        #[command(flatten)]
+        common: Common,
+        /// Audit log to record the restore in (default: DIR/audit.log).
+        #[arg(long, value_name = "FILE")]
+        audit: Option<PathBuf>,
+    },
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
@@ -66,29 +86,29 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         GalleryCommand::List(c) => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
+            c.state.check(&g)?;
             let m = g.manifest();
             if json {
-                let staff: Vec<_> = m
-                    .staff
-                    .iter()
+                let staff: Vec<_> = natural_order(&m.staff)
+                    .into_iter()
                     .map(|s| {
                         json!({"staff_id": s.id, "name": s.name, "role": s.role,
                                "images": s.images.len(), "enrolled": s.enrolled})
                     })
                     .collect();
-                println!(
+                outln!(
                     "{}",
                     json!({"gallery_version": g.version(), "acquisition": m.acquisition, "staff": staff})
                 );
             } else {
-                println!(
+                outln!(
                     "gallery version {} ({} mode): {} staff",
                     g.version(),
                     m.acquisition,
                     m.staff.len()
                 );
-                for s in &m.staff {
-                    println!(
+                for s in natural_order(&m.staff) {
+                    outln!(
                         "{:<16} {:<24} {:<12} {:>3} image(s)  enrolled {}",
                         s.id,
                         s.name,
@@ -103,6 +123,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         GalleryCommand::Show { id, common: c } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
+            c.state.check(&g)?;
             let m = g.manifest();
             let t = g.thresholds();
             let person = match &id {
@@ -115,7 +136,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 }
             };
             if json {
-                println!(
+                outln!(
                     "{}",
                     json!({
                         "gallery_version": g.version(),
@@ -126,20 +147,21 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         "staff_count": m.staff.len(),
                         "staff": person,
                         "thresholds": t,
+                        "warning": t.warning(),
                     })
                 );
             } else {
                 if let Some(s) = &person {
-                    println!("staff id   {}", s.id);
-                    println!("name       {}", s.name);
-                    println!("role       {}", s.role.as_deref().unwrap_or("-"));
-                    println!("enrolled   {}", s.enrolled);
-                    println!("images     {}", s.images.len());
+                    outln!("staff id   {}", s.id);
+                    outln!("name       {}", s.name);
+                    outln!("role       {}", s.role.as_deref().unwrap_or("-"));
+                    outln!("enrolled   {}", s.enrolled);
+                    outln!("images     {}", s.images.len());
                     for i in &s.images {
-                        println!("  {}  {}  {}", i.sha256, i.enrolled, i.source);
+                        outln!("  {}  {}  {}", i.sha256, i.enrolled, i.source);
                     }
                 }
-                println!(
+                outln!(
                     "gallery    version {}, {} mode, {} staff, created {}, updated {}",
                     g.version(),
                     m.acquisition,
@@ -148,7 +170,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     m.updated
                 );
                 if let Some(model) = &m.model {
-                    println!(
+                    outln!(
                         "model      {} {}→{} fitted on {} images of {} people",
                         model.projection,
                         model.input_dim,
@@ -157,34 +179,46 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                         model.classes
                     );
                 }
-                println!("threshold  {}", threshold_text(t));
+                let text = threshold_text(t);
+                outln!(
+                    "threshold  {}",
+                    text.strip_prefix("threshold ").unwrap_or(&text)
+                );
+                if let Some(w) = t.warning() {
+                    outln!("warning    {w}");
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
         GalleryCommand::Remove { id, common: c } => {
             let id = StaffId::new(id.as_str())?;
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            c.state.check_existing(&c.gallery, &key)?;
             let report = enrol::remove(&c.gallery, &key, &id, &EnrolOptions::default())?;
+            c.state.record(&c.gallery, report.gallery_version)?;
             if json {
-                println!("{}", serde_json::to_string(&report)?);
+                outln!("{}", serde_json::to_string(&report)?);
             } else {
-                println!("removed {id}");
-                print_report(&report);
+                outln!("removed {id}");
+                print_report(&report)?;
             }
             Ok(ExitCode::SUCCESS)
         }
-        GalleryCommand::Check(c) => {
+        GalleryCommand::Check { common: c, strict } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            c.state.check_existing(&c.gallery, &key)?;
             let report = wavegate::gallery::check(&c.gallery, &key)?;
+            let warning = Gallery::open(&c.gallery, &key)?.thresholds().warning();
             if json {
-                println!(
+                outln!(
                     "{}",
                     json!({"ok": true, "gallery_version": report.gallery_version,
                            "staff": report.staff, "images": report.images, "files": report.files,
-                           "key_id": report.key_id, "leftovers": report.leftovers})
+                           "key_id": report.key_id, "leftovers": report.leftovers,
+                           "warning": warning})
                 );
             } else {
-                println!(
+                outln!(
                     "ok: gallery version {}: {} staff, {} images, {} files; integrity tag valid (key id {})",
                     report.gallery_version,
                     report.staff,
@@ -193,14 +227,21 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     report.key_id
                 );
                 if !report.leftovers.is_empty() {
-                    println!(
+                    outln!(
                         "note: {} leftover(s) of an interrupted change (ignored; removed by the next change): {}",
                         report.leftovers.len(),
                         report.leftovers.join(", ")
                     );
                 }
+                if let Some(w) = &warning {
+                    outln!("warning: {w}");
+                }
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(if strict && warning.is_some() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         GalleryCommand::Refit { common: c, fmr } => {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
@@ -208,14 +249,92 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 target_fmr: fmr,
                 ..EnrolOptions::default()
             };
+            c.state.check_existing(&c.gallery, &key)?;
             let report = enrol::refit(&c.gallery, &key, &options)?;
+            c.state.record(&c.gallery, report.gallery_version)?;
             if json {
-                println!("{}", serde_json::to_string(&report)?);
+                outln!("{}", serde_json::to_string(&report)?);
             } else {
-                println!("refitted");
-                print_report(&report);
+                outln!("refitted");
+                print_report(&report)?;
             }
             Ok(ExitCode::SUCCESS)
         }
+        GalleryCommand::Restore { common: c, audit } => {
+            let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
+            let g = Gallery::open(&c.gallery, &key)?;
+            let state = c.state.resolve()?;
+            let audit = audit.unwrap_or_else(|| c.gallery.join(wavegate::gallery::AUDIT_FILE));
+            let report = wavegate::gallery::restore(&g, &state, &audit)?;
+            if json {
+                outln!("{}", serde_json::to_string(&report)?);
+            } else {
+                let before = report
+                    .previous_version
+                    .map_or_else(|| "none".to_string(), |v| format!("version {v}"));
+                outln!(
+                    "restored: gallery version {} accepted (before: {before}); recorded in {} and {}",
+                    report.gallery_version,
+                    report.state.display(),
+                    report.audit_log.display()
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Staff in natural id order (s1, s2, s10), for listing.
+fn natural_order(staff: &[StaffRecord]) -> Vec<&StaffRecord> {
+    let mut v: Vec<&StaffRecord> = staff.iter().collect();
+    v.sort_by(|a, b| natural_cmp(&a.id, &b.id));
+    v
+}
+
+/// Compares ids with runs of digits compared as numbers ("s2" < "s10").
+fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    fn parts(s: &str) -> Vec<(bool, &str)> {
+        let mut out = Vec::new();
+        let mut start = 0;
+        let bytes = s.as_bytes();
+        for i in 1..=bytes.len() {
+            if i == bytes.len() || bytes[i].is_ascii_digit() != bytes[start].is_ascii_digit() {
+                out.push((bytes[start].is_ascii_digit(), &s[start..i]));
+                start = i;
+            }
+        }
+        out
+    }
+    let (pa, pb) = (parts(a), parts(b));
+    for (x, y) in pa.iter().zip(&pb) {
+        let o = match (x, y) {
+            ((true, x), (true, y)) => {
+                let (tx, ty) = (x.trim_start_matches('0'), y.trim_start_matches('0'));
+                tx.len()
+                    .cmp(&ty.len())
+                    .then_with(|| tx.cmp(ty))
+                    .then_with(|| x.len().cmp(&y.len()))
+            }
+            ((_, x), (_, y)) => x.cmp(y),
+        };
+        if o.is_ne() {
+            return o;
+        }
+    }
+    pa.len().cmp(&pb.len()).then_with(|| a.cmp(b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::natural_cmp;
+
+    #[test]
+    fn ids_sort_naturally() {
+        let mut ids = vec!["s10", "s2", "s1", "a", "s02", "s1b", "s1a", "b7", "b10", ""];
+        ids.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(
+            ids,
+            ["", "a", "b7", "b10", "s1", "s1a", "s1b", "s2", "s02", "s10"]
+        );
     }
 }

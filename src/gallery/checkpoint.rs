@@ -30,10 +30,10 @@ use serde::{Serialize, Serializer};
 use crate::SCHEMA_VERSION;
 use crate::error::{Error, Result};
 use crate::face::{FaceBox, FacePipeline, PipelineOptions, features};
-use crate::gallery::Gallery;
 use crate::gallery::audit::{self, AUDIT_FILE, AuditRecord};
 use crate::gallery::clock::now_rfc3339;
 use crate::gallery::integrity::sha256_hex;
+use crate::gallery::{CropSize, Gallery};
 use crate::matcher::StaffId;
 use crate::plane::Plane;
 
@@ -189,6 +189,8 @@ pub struct Candidate {
     pub name: String,
     /// Best cosine similarity to that person's templates.
     pub score: f32,
+    /// Whether the score reaches the threshold.
+    pub passes: bool,
 }
 
 /// The outcome of [`Checkpoint::identify`]; its JSON is what `wavegate identify --json`
@@ -199,7 +201,8 @@ pub struct IdentifyOutcome {
     pub schema_version: u32,
     /// Identified or unknown.
     pub decision: IdentifyDecision,
-    /// Candidates at or above the threshold, best first, at most `top`.
+    /// The `top` best-scoring enrolled people, best first, each with whether it passes the
+    /// threshold (the decision is "identified" when the first one passes).
     pub candidates: Vec<Candidate>,
     /// The closest enrolled person even when under the threshold (`None` without a face or
     /// when nobody is enrolled), for the audit log and for tuning.
@@ -265,6 +268,7 @@ pub struct Checkpoint {
     audit_path: PathBuf,
     audit_policy: AuditPolicy,
     last_audited: Option<DecisionKey>,
+    crop_geometry: Option<CropSize>,
 }
 
 impl Checkpoint {
@@ -274,7 +278,9 @@ impl Checkpoint {
             AuditLog::InGallery => gallery.root().join(AUDIT_FILE),
             AuditLog::File(p) => p,
         };
+        let crop_geometry = CropSize::of_gallery(&gallery)?;
         Ok(Checkpoint {
+            crop_geometry,
             gallery,
             pipeline: FacePipeline::new(options.pipeline)?,
             template: Vec::new(),
@@ -310,7 +316,16 @@ impl Checkpoint {
     }
 
     /// Finds the face in the gallery's acquisition mode and projects it; `Ok(None)` = no face.
-    fn probe(&mut self, image: &Plane<u8>) -> Result<Option<(FaceBox, usize)>> {
+    fn probe(&mut self, probe: &Probe<'_>) -> Result<Option<(FaceBox, usize)>> {
+        let image = probe.image;
+        if let Some(g) = &self.crop_geometry {
+            g.check(
+                self.gallery.root(),
+                probe.source,
+                image.width() as u32,
+                image.height() as u32,
+            )?;
+        }
         let Some(face) = self
             .pipeline
             .normalise(image, self.gallery.acquisition().into())?
@@ -380,7 +395,7 @@ impl Checkpoint {
             gallery_version: self.gallery.version(),
             image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(probe.image)? else {
+        let Some((face, faces_found)) = self.probe(probe)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };
@@ -467,7 +482,7 @@ impl Checkpoint {
             gallery_version: self.gallery.version(),
             image_sha256: probe_sha256(probe),
         };
-        let Some((face, faces_found)) = self.probe(probe.image)? else {
+        let Some((face, faces_found)) = self.probe(probe)? else {
             out.reason = Some(RejectReason::NoFace);
             return Ok(out);
         };
@@ -486,21 +501,17 @@ impl Checkpoint {
                 .staff(id)
                 .map_or_else(String::new, |s| s.name.clone())
         };
-        out.best = ranked.first().map(|m| Candidate {
-            staff_id: m.staff_id.clone(),
-            name: name_of(&m.staff_id),
-            score: m.score,
-        });
         out.candidates = ranked
             .iter()
-            .filter(|m| m.score >= threshold)
             .map(|m| Candidate {
                 staff_id: m.staff_id.clone(),
                 name: name_of(&m.staff_id),
                 score: m.score,
+                passes: m.score >= threshold,
             })
             .collect();
-        if out.candidates.is_empty() {
+        out.best = out.candidates.first().cloned();
+        if !out.candidates.iter().any(|c| c.passes) {
             out.reason = Some(RejectReason::BelowThreshold);
         } else {
             out.decision = IdentifyDecision::Identified;

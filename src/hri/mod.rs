@@ -345,6 +345,7 @@ fn smoothed_outcome(raw: &IdentifyOutcome, person: Option<&Person>) -> IdentifyO
         staff_id: p.staff_id.clone(),
         name: p.name.clone(),
         score: p.score,
+        passes: p.score >= raw.threshold,
     });
     IdentifyOutcome {
         decision: if candidate.is_some() {
