@@ -282,8 +282,8 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
         })
 }
 
-/// Reads a sequence of frames: the PNG and PGM files of `dir` in name order, each converted
-/// to grey. Errors naming the file when one cannot be read or differs in size from the
+/// Reads a sequence of frames: the image files of `dir` (PNG, PGM/PPM, JPEG, BMP, TIFF, by
+/// extension) in name order, each converted to grey. Errors naming the file when one cannot be read or differs in size from the
 /// first, and when there are fewer than `min_frames`.
 pub fn read_grey_sequence(
     dir: impl AsRef<Path>,
@@ -294,10 +294,11 @@ pub fn read_grey_sequence(
     let mut paths = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
         let path = entry.map_err(|e| Error::io(dir, e))?.path();
-        let frame_like = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("pgm"));
+        let frame_like = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+            ["png", "pgm", "ppm", "jpg", "jpeg", "bmp", "tif", "tiff"]
+                .iter()
+                .any(|x| e.eq_ignore_ascii_case(x))
+        });
         if frame_like && path.is_file() {
             paths.push(path);
         }
@@ -306,7 +307,7 @@ pub fn read_grey_sequence(
     if paths.len() < min_frames {
         return Err(Error::Parameter {
             name: "frames",
-            value: format!("{} PNG/PGM files in {}", paths.len(), dir.display()),
+            value: format!("{} image files in {}", paths.len(), dir.display()),
             expected: if min_frames <= 1 {
                 "at least one frame"
             } else {

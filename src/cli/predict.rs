@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use wavegate::Plane;
 use wavegate::eval::prediction::{FrameRange, PredictionRun, run_prediction, triptych};
-use wavegate::imageio::{Limits, read_grey, write_png_grey};
+use wavegate::imageio::{Limits, read_grey, read_grey_sequence, write_png_grey};
 use wavegate::predict::Method;
 
 /// Arguments of `wavegate predict`.
@@ -63,28 +63,6 @@ pub struct Args {
     pub per_frame: bool,
 }
 
-const IMAGE_EXTENSIONS: [&str; 8] = ["png", "pgm", "ppm", "jpg", "jpeg", "bmp", "tif", "tiff"];
-
-fn frame_paths(args: &Args) -> anyhow::Result<Vec<PathBuf>> {
-    let Some(dir) = &args.dir else {
-        return Ok(args.frames.clone());
-    };
-    let entries = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the frame directory", dir.display()))?;
-    let mut paths = Vec::new();
-    for entry in entries {
-        let path = entry
-            .with_context(|| format!("{}: cannot list the frame directory", dir.display()))?
-            .path();
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if path.is_file() && IMAGE_EXTENSIONS.iter().any(|x| ext.eq_ignore_ascii_case(x)) {
-            paths.push(path);
-        }
-    }
-    paths.sort();
-    Ok(paths)
-}
-
 fn load(paths: &[PathBuf]) -> anyhow::Result<Vec<Plane<u8>>> {
     if paths.len() < 2 {
         bail!(
@@ -132,8 +110,19 @@ fn methods(names: &[String]) -> anyhow::Result<Vec<Method>> {
 /// Runs `wavegate predict`.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let methods = methods(&args.method)?;
-    let paths = frame_paths(&args)?;
-    let frames = load(&paths)?;
+    let (source, frames) = match &args.dir {
+        // The same reader as `wavegate teleop` (name order, one size, at least two).
+        Some(dir) => (
+            dir.display().to_string(),
+            read_grey_sequence(dir, &Limits::default(), 2)?,
+        ),
+        None => (
+            args.frames
+                .first()
+                .map_or(String::new(), |p| p.display().to_string()),
+            load(&args.frames)?,
+        ),
+    };
     let last = frames.len() - 1;
     let range = FrameRange {
         from: args.from.unwrap_or(2.min(last)),
@@ -171,7 +160,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         },
     )?;
     let mut out = std::io::stdout().lock();
-    match print(&mut out, &run, &paths, json, args.per_frame, outdir) {
+    match print(
+        &mut out,
+        &run,
+        (&source, frames.len()),
+        json,
+        args.per_frame,
+        outdir,
+    ) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
         Err(e) => Err(e).context("cannot write to standard output"),
         Ok(()) => Ok(ExitCode::SUCCESS),
@@ -181,7 +177,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
 fn print(
     out: &mut impl Write,
     run: &PredictionRun,
-    paths: &[PathBuf],
+    (source, total): (&str, usize),
     json: bool,
     per_frame: bool,
     outdir: Option<&Path>,
@@ -197,11 +193,7 @@ fn print(
     writeln!(
         out,
         "wavegate predict: {} target frames ({first}..={last}) of {} from {}; one thread, CPU time",
-        run.frames,
-        paths.len(),
-        paths
-            .first()
-            .map_or(String::new(), |p| p.display().to_string())
+        run.frames, total, source
     )?;
     writeln!(
         out,

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
-use wavegate::predict::{Predictor, Repeat};
+use wavegate::predict::{Method, Predictor};
 use wavegate::teleop::{
     ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
     ReceiverOptions, Relay, RelayOptions, SenderOptions, ViewStats, bind_udp, send,
@@ -95,11 +95,32 @@ pub struct RelayArgs {
     pub idle: Option<u64>,
 }
 
-/// Predictors the viewer conceals with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ConcealArg {
-    /// The previous shown frame.
-    Repeat,
+/// Any predictor chosen by name ([`Method::predictor`]), so that the viewer's generic
+/// receiver takes it.
+struct Chosen(Box<dyn Predictor + Send>);
+
+impl Predictor for Chosen {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    fn history_len(&self) -> usize {
+        self.0.history_len()
+    }
+
+    fn predict_into(
+        &mut self,
+        history: &[&wavegate::Plane<u8>],
+        out: &mut wavegate::Plane<u8>,
+    ) -> wavegate::Result<()> {
+        self.0.predict_into(history, out)
+    }
+}
+
+fn parse_method(text: &str) -> Result<Method, String> {
+    text.trim()
+        .parse()
+        .map_err(|e: wavegate::Error| e.to_string())
 }
 
 /// Where lost lines come from.
@@ -129,8 +150,12 @@ pub enum FillArg {
     --truth compares the shown frame at stream position k (frame periods since the first \
     frame shown, from the RTP timestamps) with the k-th true frame in name order, assuming \
     the first frame shown is the first one sent; --out names frames by that position. \
-    PSNR of a frame identical to the truth counts \
-    as 100 dB."
+    PSNR (metrics::psnr, peak 255) of a frame identical to the truth counts as 100 dB \
+    (instead of infinity) so that the mean stays finite; SSIM is scikit-image's \
+    structural_similarity defaults (7x7 window, data_range 255).\n\n\
+    --conceal takes every predictor of `wavegate predict`; the default, wavelet, measured \
+    best on Foreman CIF at 5-20% loss (see NOTES-conceal.md); --conceal repeat --fill \
+    temporal is what a plain decoder shows."
 )]
 pub struct ViewArgs {
     /// Address to listen on.
@@ -139,9 +164,10 @@ pub struct ViewArgs {
     /// Playout delay in milliseconds after a frame's nominal arrival.
     #[arg(long, value_name = "MS")]
     pub deadline: u64,
-    /// Predictor for lost lines and frames.
-    #[arg(long, value_enum, default_value_t = ConcealArg::Repeat)]
-    pub conceal: ConcealArg,
+    /// Predictor for lost lines and frames: repeat, linear, block, block8, block-diamond or
+    /// wavelet (as in `wavegate predict`).
+    #[arg(long, value_name = "METHOD", value_parser = parse_method, default_value = "wavelet")]
+    pub conceal: Method,
     /// Where lost lines come from.
     #[arg(long, value_enum, default_value_t = FillArg::Best)]
     pub fill: FillArg,
@@ -212,9 +238,7 @@ pub fn run(command: Command, json: bool) -> anyhow::Result<ExitCode> {
     match command {
         Command::Send(a) => run_send(a, json),
         Command::Relay(a) => run_relay(a, json),
-        Command::View(a) => match a.conceal {
-            ConcealArg::Repeat => run_view(&a, json, Repeat),
-        },
+        Command::View(a) => run_view(&a, json, Chosen(a.conceal.predictor())),
     }
 }
 

@@ -2,32 +2,31 @@
 //! counts, the time of each concealment step, and with the true frames the PSNR of what
 //! was shown.
 
+use crate::metrics::{self, Ssim};
 use crate::plane::Plane;
 use crate::teleop::jitter::{FrameKind, PacketCounts};
 use crate::teleop::receiver::Shown;
 
-/// PSNR counted for a frame shown identical to the truth (so that means stay finite).
+/// PSNR counted for a frame shown identical to the truth (so that means stay finite):
+/// [`crate::metrics::psnr`] gives `f64::INFINITY` there, which the viewer caps at this.
 pub const PSNR_CAP_DB: f64 = 100.0;
 
-/// PSNR in dB (peak 255) of `shown` against `truth`, at most [`PSNR_CAP_DB`]; `None` when
-/// the sizes differ.
-// A private stand-in until `metrics::psnr` lands; same definition (peak 255, mean over
-// all pixels).
-pub fn psnr_capped(shown: &Plane<u8>, truth: &Plane<u8>) -> Option<f64> {
-    if shown.dims() != truth.dims() || shown.data().is_empty() {
-        return None;
-    }
-    let sum: u64 = shown
-        .data()
-        .iter()
-        .zip(truth.data())
-        .map(|(&a, &b)| u64::from(a.abs_diff(b)).pow(2))
-        .sum();
-    let mse = sum as f64 / shown.data().len() as f64;
-    if mse == 0.0 {
-        return Some(PSNR_CAP_DB);
-    }
-    Some((10.0 * (255.0f64 * 255.0 / mse).log10()).min(PSNR_CAP_DB))
+/// PSNR and SSIM of one shown frame against its true frame.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct FrameScore {
+    /// [`crate::metrics::psnr`] in dB (peak 255), at most [`PSNR_CAP_DB`].
+    pub psnr: f64,
+    /// [`crate::metrics::ssim`] (scikit-image's defaults).
+    pub ssim: f64,
+}
+
+/// Scores `shown` against `truth` with [`crate::metrics::psnr`] (capped at
+/// [`PSNR_CAP_DB`]) and SSIM in the kept workspace `ssim`; `None` when the sizes differ or
+/// the frames are too small for SSIM's 7 × 7 window.
+pub fn score_frame(shown: &Plane<u8>, truth: &Plane<u8>, ssim: &mut Ssim) -> Option<FrameScore> {
+    let psnr = metrics::psnr(shown, truth).ok()?.min(PSNR_CAP_DB);
+    let ssim = ssim.compute(shown, truth).ok()?;
+    Some(FrameScore { psnr, ssim })
 }
 
 /// Step times of the concealment, in milliseconds.
@@ -55,7 +54,8 @@ pub struct ViewSummary {
     /// Mean PSNR of the shown frames against the truth (identical frames count as
     /// [`PSNR_CAP_DB`]); `None` without the truth.
     pub psnr_mean: Option<f64>,
-    /// Mean SSIM against the truth; `None` until the metrics module provides SSIM.
+    /// Mean SSIM ([`crate::metrics::ssim`]) of the shown frames against the truth; `None`
+    /// without the truth.
     pub ssim_mean: Option<f64>,
     /// Frames with some lines filled.
     pub frames_concealed: u64,
@@ -70,7 +70,9 @@ pub struct ViewSummary {
 pub struct ViewStats {
     summary: ViewSummary,
     psnr_sum: f64,
+    ssim_sum: f64,
     psnr_count: u64,
+    ssim: Ssim,
     steps_ms: Vec<f64>,
 }
 
@@ -100,8 +102,10 @@ impl ViewStats {
             FrameKind::Predicted => s.frames_predicted += 1,
         }
         self.steps_ms.push(shown.shown.step.as_secs_f64() * 1e3);
-        if let Some(p) = truth.and_then(|t| psnr_capped(shown.shown.frame, t)) {
-            self.psnr_sum += p;
+        let frame = shown.shown.frame;
+        if let Some(score) = truth.and_then(|t| score_frame(frame, t, &mut self.ssim)) {
+            self.psnr_sum += score.psnr;
+            self.ssim_sum += score.ssim;
             self.psnr_count += 1;
         } else {
             s.frames_without_truth += 1;
@@ -117,6 +121,7 @@ impl ViewStats {
             s.frames_without_truth = 0;
         } else if self.psnr_count > 0 {
             s.psnr_mean = Some(self.psnr_sum / self.psnr_count as f64);
+            s.ssim_mean = Some(self.ssim_sum / self.psnr_count as f64);
         }
         let mut steps = self.steps_ms.clone();
         steps.sort_by(f64::total_cmp);
@@ -135,13 +140,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn psnr_matches_the_definition() {
-        let a = Plane::filled(4, 4, 100u8);
+    fn scores_are_the_metrics_with_identical_frames_capped() {
+        let a = Plane::from_fn(16, 12, |x, y| (x * 13 + y * 7) as u8);
         let mut b = a.clone();
-        assert_eq!(psnr_capped(&a, &b), Some(PSNR_CAP_DB));
-        b.set(0, 0, 110); // MSE = 100 / 16
-        let expected = 10.0 * (255.0f64.powi(2) / (100.0 / 16.0)).log10();
-        assert!((psnr_capped(&a, &b).unwrap() - expected).abs() < 1e-12);
-        assert_eq!(psnr_capped(&a, &Plane::new(2, 2)), None);
+        let mut ws = Ssim::new();
+        let same = score_frame(&a, &b, &mut ws).unwrap();
+        assert_eq!(same.psnr, PSNR_CAP_DB);
+        assert!((same.ssim - 1.0).abs() < 1e-12);
+        b.set(3, 4, 200); // one pixel off: MSE = d^2 / 192
+        let d = f64::from(200u8.abs_diff(a.get(3, 4)));
+        let expected = 10.0 * (255.0f64.powi(2) / (d * d / 192.0)).log10();
+        let s = score_frame(&a, &b, &mut ws).unwrap();
+        assert!((s.psnr - expected).abs() < 1e-12);
+        assert!((s.ssim - metrics::ssim(&a, &b).unwrap()).abs() < 1e-12);
+        assert!(s.ssim < 1.0);
+        assert_eq!(score_frame(&a, &Plane::new(2, 2), &mut ws), None);
     }
 }
