@@ -342,7 +342,7 @@ fn bad_frames_and_taken_ports_are_one_line_errors() {
             "127.0.0.1:9".as_ref(),
         ])
     };
-    assert_one_line_error(&send(&dir), "0 PNG/PGM files");
+    assert_one_line_error(&send(&dir), "0 image files");
     write_frames(&dir, &[frame(0)]);
     write_png_grey(dir.join("f001.png"), &Plane::new(32, 32)).unwrap();
     assert_one_line_error(&send(&dir), "f001.png");
