@@ -211,10 +211,15 @@ fn crop_hint(
     if mode != AcquisitionMode::Frame || total == 0 || failures < total {
         return None;
     }
-    let d = wavegate::face::DetectOptions::default();
+    let d = wavegate::face::PipelineOptions::default().detect;
+    let upper = if d.max_face == wavegate::face::DetectOptions::WHOLE_FRAME {
+        "the whole frame".to_string()
+    } else {
+        format!("{} px", d.max_face)
+    };
     let searched = format!(
-        "no face found in any image; faces of {}-{} px were searched in whole frames",
-        d.min_face, d.max_face
+        "no face found in any image; faces from {} px up to {upper} were searched in whole frames",
+        d.min_face
     );
     let crop_like = images
         .iter()

@@ -79,6 +79,10 @@ pub struct Args {
     /// Audit log (default: DIR/audit.log).
     #[arg(long, value_name = "FILE")]
     pub audit: Option<PathBuf>,
+    /// Smallest face side searched, in pixels (default 80, the recognition pipeline's). Lower
+    /// it to notice people further away, at a higher cost per frame.
+    #[arg(long, value_name = "PX")]
+    pub min_face: Option<u32>,
 }
 
 fn footprint(text: &str) -> anyhow::Result<Footprint> {
@@ -208,6 +212,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         audit_policy: AuditPolicy::ChangesOnly,
         ..CheckpointOptions::default()
     };
+    let mut options = options;
+    if let Some(min_face) = args.min_face {
+        if min_face == 0 {
+            anyhow::bail!("invalid --min-face 0: expected a face side of at least 1 px");
+        }
+        options.pipeline.detect.min_face = min_face;
+    }
     let checkpoint = Checkpoint::new(gallery, options)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;

@@ -99,10 +99,22 @@ pub struct PipelineOptions {
     pub min_usable_face: u32,
 }
 
+/// The smallest face side, in pixels, that the recognition pipeline searches by default
+/// (the checkpoint, enrolment and the HRI loop); lower it in [`PipelineOptions::detect`].
+pub const RECOGNITION_MIN_FACE: u32 = 80;
+
 impl Default for PipelineOptions {
     fn default() -> Self {
         PipelineOptions {
-            detect: DetectOptions::default(),
+            // Recognition searches from RECOGNITION_MIN_FACE, not from the detector's 24 px:
+            // measured on the HRI walk-in test and Yale leave-one-out, the 24 px search
+            // shifts the boxes of large faces enough to change the templates (a false match
+            // at FMR 0.05, one Yale miss) at 11 times the cost, and a face under 80 px is too
+            // small to recognise reliably anyway. `detect` still finds faces from 24 px.
+            detect: DetectOptions {
+                min_face: RECOGNITION_MIN_FACE,
+                ..DetectOptions::default()
+            },
             eyes: eyes::EyeOptions::default(),
             crop: CropGeometry::default(),
             illumination_mode: IlluminationMode::TanTriggs,

@@ -1251,7 +1251,7 @@ fn mode_guards_refuse_frames_as_crops_and_suggest_cropped() {
     assert_eq!(code(&o), 1, "{}", text(&o));
     let hint = json(&o)["hint"].as_str().unwrap_or_default().to_string();
     assert!(
-        hint.contains("px were searched") && hint.contains("--cropped"),
+        hint.contains("were searched") && hint.contains("--cropped"),
         "{}",
         text(&o)
     );

@@ -13,7 +13,7 @@ use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use crate::cli_edges::{assert_one_line_error, os, wavegate};
 use crate::shared::shared_data;
 
-const KEY: &str = "demo-key-not-secret";
+const KEY: &str = "wavegate-demo-key-not-a-secret-0123456789";
 const W: usize = 640;
 const H: usize = 480;
 /// Frames 2..=9 show the face; frame 6 lost most of its face rows on the link.
@@ -83,7 +83,15 @@ fn hri(
 ) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_wavegate"))
         .env("WAVEGATE_KEY", KEY)
-        .args(["--json", "hri", "--robot", "80,440,20", "--gallery"])
+        .args([
+            "--json",
+            "hri",
+            "--min-face",
+            "80",
+            "--robot",
+            "80,440,20",
+            "--gallery",
+        ])
         .arg(gallery)
         .arg("--frames")
         .arg(frames)
