@@ -5,7 +5,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use wavegate::gallery::integrity::{self, Key};
+use wavegate::gallery::{Key, tag_file_for};
 use wavegate::gallery::{Gallery, peek_acquisition};
 use wavegate_fuzz::{FUZZ_KEY, OWN_CURRENT, SIGN, unpack};
 
@@ -27,8 +27,7 @@ fuzz_target!(|data: &[u8]| {
     let key = Key::from_bytes(FUZZ_KEY).expect("the fuzz key is 32 bytes");
     if archive.flags & SIGN != 0 {
         archive.files.remove("TAG");
-        let record = integrity::sign(&key, &integrity::digests(&archive.files));
-        let tag = serde_json::to_vec(&record).expect("a TagRecord serialises");
+        let tag = tag_file_for(&key, &archive.files).expect("a tag record serialises");
         archive.files.insert("TAG".into(), tag);
     }
     for (name, bytes) in &archive.files {

@@ -378,3 +378,13 @@ impl StoredCrop {
         }
     }
 }
+
+/// The bytes of a `TAG` file signing `files` (path within the version directory → contents)
+/// with `key`, as the store writes it. For tools that build gallery directories outside the
+/// store, such as the fuzz targets; a gallery written this way is checked like any other.
+#[doc(hidden)]
+pub fn tag_file_for(key: &Key, files: &BTreeMap<String, Vec<u8>>) -> Result<Vec<u8>> {
+    let record = integrity::sign(key, &integrity::digests(files));
+    serde_json::to_vec(&record)
+        .map_err(|e| Error::Internal(format!("cannot serialise a tag record: {e}")))
+}
