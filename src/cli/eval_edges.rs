@@ -11,7 +11,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wavegate::edges::{Method, soft_boundaries};
 use wavegate::eval::bsds::dataset::{DatasetItem, Split, evaluate_dataset, list_split, quantize};
-use wavegate::eval::bsds::{BenchmarkOptions, BenchmarkReport};
+use wavegate::eval::bsds::{BenchmarkOptions, EdgeEvalSummary};
 use wavegate::imageio::{Limits, read_grey};
 
 use super::edges::MethodArg;
@@ -75,54 +75,6 @@ impl Source {
         match self {
             Source::Pb(_) => "pb",
             Source::Detector(m) => m.name(),
-        }
-    }
-}
-
-/// One line of the output.
-#[derive(Debug, serde::Serialize)]
-struct MethodResult {
-    method: &'static str,
-    images: usize,
-    ods: Ods,
-    ois: Ois,
-    ap: f64,
-    seconds: f64,
-}
-
-#[derive(Debug, serde::Serialize)]
-struct Ods {
-    threshold: f64,
-    recall: f64,
-    precision: f64,
-    f: f64,
-}
-
-#[derive(Debug, serde::Serialize)]
-struct Ois {
-    recall: f64,
-    precision: f64,
-    f: f64,
-}
-
-impl MethodResult {
-    fn new(method: &'static str, r: &BenchmarkReport, seconds: f64) -> Self {
-        MethodResult {
-            method,
-            images: r.images,
-            ods: Ods {
-                threshold: r.ods.threshold,
-                recall: r.ods.recall,
-                precision: r.ods.precision,
-                f: r.ods.f,
-            },
-            ois: Ois {
-                recall: r.ois.recall,
-                precision: r.ois.precision,
-                f: r.ois.f,
-            },
-            ap: r.ap,
-            seconds,
         }
     }
 }
@@ -211,7 +163,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("scoring {}", source.name()))?;
         let seconds = start.elapsed().as_secs_f64();
         bar.finish_and_clear();
-        results.push(MethodResult::new(source.name(), &report, seconds));
+        results.push(EdgeEvalSummary::new(source.name(), &report, seconds));
     }
 
     if json {

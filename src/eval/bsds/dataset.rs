@@ -502,3 +502,38 @@ mod tests {
         assert_eq!(quantize(&p).data(), &[0, 128, 255, 255, 0]);
     }
 }
+
+/// One detector's line of `wavegate eval edges --json`: the headline scores of a
+/// [`BenchmarkReport`] with the detector's name and the wall time the benchmark took.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EdgeEvalSummary {
+    /// Version of this JSON shape ([`crate::SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// The detector (or `pb` for precomputed maps).
+    pub method: &'static str,
+    /// Number of images scored.
+    pub images: usize,
+    /// Optimal dataset scale: threshold, recall, precision, F.
+    pub ods: PrPoint,
+    /// Optimal image scale: recall, precision, F.
+    pub ois: OisScore,
+    /// Average precision.
+    pub ap: f64,
+    /// Wall time of the benchmark for this detector, in seconds.
+    pub seconds: f64,
+}
+
+impl EdgeEvalSummary {
+    /// The summary of `report` for `method`, which took `seconds`.
+    pub fn new(method: &'static str, report: &BenchmarkReport, seconds: f64) -> Self {
+        EdgeEvalSummary {
+            schema_version: crate::SCHEMA_VERSION,
+            method,
+            images: report.images,
+            ods: report.ods,
+            ois: report.ois,
+            ap: report.ap,
+            seconds,
+        }
+    }
+}

@@ -53,7 +53,8 @@ pub use correspond::{
     BoundaryMap, CorrespondOptions, Correspondence, Corresponder, Matching, TruthIndex,
 };
 pub use dataset::{
-    BenchmarkReport, DatasetItem, OisScore, PrPoint, Split, evaluate_dataset, list_split, quantize,
+    BenchmarkReport, DatasetItem, EdgeEvalSummary, OisScore, PrPoint, Split, evaluate_dataset,
+    list_split, quantize,
 };
 pub use image::{
     BenchmarkOptions, GroundTruth, ImageCounts, ImageEvaluator, Thinning, evaluate_image,
