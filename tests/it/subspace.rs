@@ -180,7 +180,7 @@ fn cli_eval_faces_bad_input_exits_2() {
             "--features",
             "raw",
             "--det",
-            "/tmp/x.png",
+            "never-written-det.png",
         ],
     ] {
         let (code, _, err) = wavegate(&args);
