@@ -86,21 +86,7 @@ pub struct Args {
 }
 
 fn footprint(text: &str) -> anyhow::Result<Footprint> {
-    let v: Vec<f32> = text
-        .split(',')
-        .map(|t| {
-            t.trim()
-                .parse::<f32>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .with_context(|| {
-                    format!(
-                        "--robot {text:?}: {:?} is not a number (expected X,Y,R)",
-                        t.trim()
-                    )
-                })
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let v = super::obstacles::numbers("--robot", text, "X,Y,R")?;
     match v.as_slice() {
         [x, y] => Ok(Footprint::Point(Point::new(*x, *y))),
         [x, y, r] => Ok(Footprint::Circle {

@@ -191,7 +191,7 @@ pub struct Args {
 }
 
 /// Parses comma-separated numbers of a footprint option.
-fn numbers(flag: &str, text: &str, expected: &str) -> anyhow::Result<Vec<f32>> {
+pub(super) fn numbers(flag: &str, text: &str, expected: &str) -> anyhow::Result<Vec<f32>> {
     text.split(',')
         .map(|t| {
             t.trim()
