@@ -55,10 +55,15 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     if json {
         match timing {
-            Some(t) => outln!(
-                "{}",
-                serde_json::json!({ "faces": boxes, "detect_ms_median": t.0, "pipeline_ms_median": t.1 })
-            ),
+            Some(t) => {
+                let report = wavegate::face::DetectTiming {
+                    schema_version: wavegate::SCHEMA_VERSION,
+                    faces: boxes.clone(),
+                    detect_ms_median: t.0,
+                    pipeline_ms_median: t.1,
+                };
+                outln!("{}", serde_json::to_string(&report)?)
+            }
             None => outln!("{}", serde_json::to_string(&boxes)?),
         }
     } else if let Some(t) = timing {

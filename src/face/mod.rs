@@ -34,6 +34,19 @@ pub use profiles::{FeatureRows, LineProfiles, line_profiles};
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 
+/// `wavegate detect --repeat N --json`: the faces found and the median times of N runs.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DetectTiming {
+    /// Version of this JSON shape ([`crate::SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// The faces found, best first.
+    pub faces: Vec<FaceBox>,
+    /// Median milliseconds of decoding and detection.
+    pub detect_ms_median: f64,
+    /// Median milliseconds of decoding, detection, alignment, normalisation and features.
+    pub pipeline_ms_median: f64,
+}
+
 /// A face's box in frame pixels, clamped to the frame, with the detector's score.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FaceBox {
