@@ -4,7 +4,7 @@
 //! before any pixel is decoded, and every failure is an [`Error`] naming the file.
 
 use std::io::{Cursor, Read};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader};
 
@@ -315,8 +315,14 @@ pub fn read_grey_sequence(
             },
         });
     }
+    read_grey_frames(&paths, limits)
+}
+
+/// Reads the frames of one sequence from `paths`, in the order given, each converted to grey.
+/// Errors naming the file when one cannot be read or differs in size from the first.
+pub fn read_grey_frames(paths: &[PathBuf], limits: &Limits) -> Result<Vec<Plane<u8>>> {
     let mut frames: Vec<Plane<u8>> = Vec::with_capacity(paths.len());
-    for path in &paths {
+    for path in paths {
         let frame = read_grey(path, limits)?;
         if let Some(first) = frames.first()
             && first.dims() != frame.dims()

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use wavegate::Plane;
 use wavegate::eval::prediction::{FrameRange, PredictionRun, run_prediction, triptych};
-use wavegate::imageio::{Limits, read_grey, read_grey_sequence, write_png_grey};
+use wavegate::imageio::{Limits, read_grey_frames, read_grey_sequence, write_png_grey};
 use wavegate::predict::Method;
 
 /// Arguments of `wavegate predict`.
@@ -70,26 +70,7 @@ fn load(paths: &[PathBuf]) -> anyhow::Result<Vec<Plane<u8>>> {
             paths.len()
         );
     }
-    let limits = Limits::default();
-    let mut frames: Vec<Plane<u8>> = Vec::with_capacity(paths.len());
-    for path in paths {
-        let frame = read_grey(path, &limits)?;
-        if let Some(first) = frames.first()
-            && first.dims() != frame.dims()
-        {
-            bail!(
-                "{}: frame is {}x{}, but {} is {}x{}; all frames of a sequence must have one size",
-                path.display(),
-                frame.width(),
-                frame.height(),
-                paths[0].display(),
-                first.width(),
-                first.height()
-            );
-        }
-        frames.push(frame);
-    }
-    Ok(frames)
+    Ok(read_grey_frames(paths, &Limits::default())?)
 }
 
 fn methods(names: &[String]) -> anyhow::Result<Vec<Method>> {
