@@ -144,30 +144,13 @@ impl Clock {
 }
 
 /// CPU time consumed so far by the calling thread.
-#[cfg(unix)]
 fn thread_cpu_seconds() -> anyhow::Result<f64> {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec that outlives the call, and
-    // CLOCK_THREAD_CPUTIME_ID is a clock id every supported Unix defines; the call only
-    // writes `ts`. (No safe std API reads a thread's CPU time; without it the timings on a
-    // busy machine include time spent preempted, 10-80x the real cost measured here.)
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        anyhow::bail!(
-            "--clock cpu: cannot read the thread CPU clock: {}",
+    wavegate::eval::clock::thread_cpu_seconds().ok_or_else(|| {
+        anyhow::anyhow!(
+            "--clock cpu: cannot read the thread CPU clock: {} (use --clock wall)",
             std::io::Error::last_os_error()
-        );
-    }
-    Ok(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
-}
-
-/// CPU time consumed so far by the calling thread (not available off Unix).
-#[cfg(not(unix))]
-fn thread_cpu_seconds() -> anyhow::Result<f64> {
-    anyhow::bail!("--clock cpu needs a Unix thread CPU clock; use --clock wall")
+        )
+    })
 }
 
 /// Which of the paper's tables a case belongs to.

@@ -2,4 +2,5 @@
 
 pub mod biometric;
 pub mod bsds;
+pub mod clock;
 pub mod prediction;

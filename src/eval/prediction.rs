@@ -165,26 +165,8 @@ pub fn triptych(truth: &Plane<u8>, prediction: &Plane<u8>, error_gain: u8) -> Re
 }
 
 /// Seconds of CPU time used by the calling thread (wall time where no such clock exists).
-#[cfg(unix)]
 fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec that outlives the call and
-    // CLOCK_THREAD_CPUTIME_ID is defined on every supported Unix; the call only writes `ts`.
-    // (No safe std API reads a thread's CPU time, and the machine is shared: wall time would
-    // include time spent preempted.)
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return wall_seconds();
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
-#[cfg(not(unix))]
-fn thread_cpu_seconds() -> f64 {
-    wall_seconds()
+    super::clock::thread_cpu_seconds().unwrap_or_else(wall_seconds)
 }
 
 fn wall_seconds() -> f64 {
