@@ -76,34 +76,22 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     }
     if !json && boxes.is_empty() {
         errln!(
-            "wavegate: no face found in {} (searched faces of {}-{} px)",
+            "wavegate: no face found in {} (searched faces from {} px up to {})",
             args.image.display(),
             options.min_face,
-            options.max_face
+            if options.max_face == DetectOptions::WHOLE_FRAME {
+                "the whole frame".to_string()
+            } else {
+                format!("{} px", options.max_face)
+            }
         );
     } else if !json && to_stdout {
         for (i, b) in boxes.iter().enumerate() {
-            errln!(
-                "face {}: x {} y {} width {} height {} score {:.2}",
-                i + 1,
-                b.x,
-                b.y,
-                b.width,
-                b.height,
-                b.score
-            );
+            errln!("{}", face_line(i, b));
         }
     } else if !json {
         for (i, b) in boxes.iter().enumerate() {
-            outln!(
-                "face {}: x {} y {} width {} height {} score {:.2}",
-                i + 1,
-                b.x,
-                b.y,
-                b.width,
-                b.height,
-                b.score
-            );
+            outln!("{}", face_line(i, b));
         }
     }
     Ok(if boxes.is_empty() {
@@ -206,4 +194,17 @@ fn write_overlay(rgb: &image::RgbImage, out: &std::path::Path) -> anyhow::Result
         ),
     }
     Ok(())
+}
+
+/// One found face as the text output prints it (`face 1: x .. y .. width .. height ..`).
+fn face_line(index: usize, b: &FaceBox) -> String {
+    format!(
+        "face {}: x {} y {} width {} height {} score {:.2}",
+        index + 1,
+        b.x,
+        b.y,
+        b.width,
+        b.height,
+        b.score
+    )
 }
