@@ -100,6 +100,14 @@ pub fn read_bytes(path: impl AsRef<Path>, limits: &Limits) -> Result<Vec<u8>> {
 /// # Ok(()) }
 /// ```
 pub fn read_grey_from_reader(reader: impl Read, name: &str, limits: &Limits) -> Result<Plane<u8>> {
+    let bytes = read_bytes_from_reader(reader, name, limits)?;
+    decode_grey(&bytes, Path::new(name), limits)
+}
+
+/// Reads a whole stream's bytes, at most [`Limits::max_file_bytes`] (a longer stream is
+/// refused without reading the rest); `name` stands for the source in messages. For callers
+/// that also hash the bytes, as [`read_bytes`] is for files.
+pub fn read_bytes_from_reader(reader: impl Read, name: &str, limits: &Limits) -> Result<Vec<u8>> {
     let path = Path::new(name);
     let mut bytes = Vec::new();
     reader
@@ -123,7 +131,7 @@ pub fn read_grey_from_reader(reader: impl Read, name: &str, limits: &Limits) -> 
             ),
         });
     }
-    decode_grey(&bytes, path, limits)
+    Ok(bytes)
 }
 
 /// Decodes image bytes to an 8-bit grey plane; `path` is only used in messages.

@@ -15,7 +15,7 @@ use wavegate::imageio::{Limits, read_grey, to_gray_image, write_png_rgb};
 /// Arguments of `wavegate detect`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The frame to search (PNG, JPEG, PGM, BMP, GIF or TIFF).
+    /// The frame to search (PNG, JPEG, PGM, BMP, GIF or TIFF); `-` reads one image from stdin.
     pub image: PathBuf,
     /// Write the frame with the boxes drawn (largest face in green, others in red).
     #[arg(short = 'o', long = "output")]
@@ -39,7 +39,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         max_face: args.max_face,
         ..DetectOptions::default()
     };
-    let frame = read_grey(&args.image, &Limits::default())?;
+    if args.repeat.is_some() && super::input::is_stdin(&args.image) {
+        anyhow::bail!("--repeat reads the image again for every run: give a file, not `-` (stdin)");
+    }
+    let frame = super::input::read_grey_input(&args.image, &Limits::default())?;
     let mut detector = FaceDetector::new(options)?;
     let boxes = detector.detect(&frame)?;
     let to_stdout = args.output.as_deref().is_some_and(|o| o.as_os_str() == "-");

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_binary, wavelet_edges};
 use wavegate::edges::{Method, binary, detect};
-use wavegate::imageio::{Limits, read_grey, write_png_grey};
+use wavegate::imageio::{Limits, write_png_grey};
 use wavegate::plane::Plane;
 use wavegate::wavelet::Wavelet;
 
@@ -85,7 +85,7 @@ impl From<WaveletArg> for Wavelet {
         256 MiB on disk) are refused before decoding."
 )]
 pub struct Args {
-    /// Input image file.
+    /// Input image file; `-` reads one image from stdin.
     pub input: PathBuf,
 
     /// Output PNG file (overwritten if it exists).
@@ -162,7 +162,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     }
     options.validate()?;
 
-    let grey = read_grey(&args.input, &Limits::default())?;
+    let grey = super::input::read_grey_input(&args.input, &Limits::default())?;
     let (width, height) = grey.dims();
     let (picture, white_at, edge_fraction) = if args.binary {
         let map = binary_map(method, &grey, &options)?;

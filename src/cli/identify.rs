@@ -5,7 +5,7 @@ use std::num::NonZeroUsize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use wavegate::gallery::{Checkpoint, Gallery, IdentifyDecision, read_image};
+use wavegate::gallery::{Checkpoint, Gallery, IdentifyDecision};
 use wavegate::imageio::Limits;
 
 use super::verify::{StateArg, checkpoint_options, face_text, print_json, resolve_key};
@@ -16,7 +16,7 @@ pub struct Args {
     /// Gallery directory.
     #[arg(long, value_name = "DIR")]
     pub gallery: PathBuf,
-    /// The probe image (a camera frame, or a face crop for a cropped-mode gallery).
+    /// The probe image (a camera frame, or a face crop for a cropped-mode gallery); `-` reads one image from stdin.
     #[arg(value_name = "IMAGE")]
     pub image: PathBuf,
     /// Candidates listed: the K best scores, each marked passes / below threshold.
@@ -36,7 +36,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
     let gallery = Gallery::open(&args.gallery, &key)?;
     args.state.check(&gallery)?;
-    let image = read_image(&args.image, &Limits::default())?;
+    let image = super::input::read_probe_input(&args.image, &Limits::default())?;
     let mut checkpoint = Checkpoint::new(gallery, checkpoint_options(args.audit.as_deref()))?;
     let out = checkpoint.identify(&image.probe(), args.top)?;
     if json {

@@ -10,12 +10,12 @@ use imageproc::drawing::draw_line_segment_mut;
 
 use wavegate::face::lines::crop_to_u8;
 use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, line_edge_map, line_profiles};
-use wavegate::imageio::{Limits, read_grey, write_png_rgb};
+use wavegate::imageio::{Limits, write_png_rgb};
 
 /// Arguments of `wavegate lines`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The image: a whole frame (the face is detected) or, with --cropped, a face crop.
+    /// The image: a whole frame (the face is detected) or, with --cropped, a face crop; `-` reads one image from stdin.
     pub image: PathBuf,
     /// The input is already a face crop (AT&T-like): no detection.
     #[arg(long)]
@@ -30,7 +30,7 @@ pub struct Args {
 
 /// Runs the command: exit 0 when drawn, 1 when no face was found, 2 on error.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
-    let frame = read_grey(&args.image, &Limits::default())?;
+    let frame = super::input::read_grey_input(&args.image, &Limits::default())?;
     let options = PipelineOptions::default();
     let mut pipeline = FacePipeline::new(options)?;
     let acquisition = if args.cropped {

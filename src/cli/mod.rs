@@ -15,6 +15,7 @@ mod eval_faces;
 mod gallery_cmd;
 mod hri;
 mod identify;
+mod input;
 mod key;
 mod lines;
 mod obstacles;

@@ -67,7 +67,7 @@ pub enum CombineArg {
     a cyan arrow (on the floor grid with --homography)."
 )]
 pub struct Args {
-    /// Input image (any PNG, JPEG, PGM/PPM, BMP, GIF or TIFF file).
+    /// Input image (any PNG, JPEG, PGM/PPM, BMP, GIF or TIFF file); `-` reads one image from stdin.
     #[arg(required_unless_present = "frames", conflicts_with = "frames")]
     pub image: Option<PathBuf>,
 
@@ -351,7 +351,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
 }
 
 fn single(args: &Args, image: &Path, json: bool) -> anyhow::Result<ExitCode> {
-    let grey = read_grey(image, &Limits::default())?;
+    let grey = super::input::read_grey_input(image, &Limits::default())?;
     let step = prepare(args, grey.width(), grey.height())?;
     let (mut ws, mut reading) = (ObstacleWorkspace::new(), ObstacleReading::new());
     step.from_frame_into(&grey, &mut ws, &mut reading)?;

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use wavegate::face::FaceBox;
 use wavegate::gallery::{
-    AuditLog, Checkpoint, CheckpointOptions, Gallery, Key, VerifyDecision, VersionState, read_image,
+    AuditLog, Checkpoint, CheckpointOptions, Gallery, Key, VerifyDecision, VersionState,
 };
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
@@ -21,7 +21,7 @@ pub struct Args {
     /// The staff id the person claims to be.
     #[arg(long, value_name = "ID")]
     pub claim: String,
-    /// The probe image (a camera frame, or a face crop for a cropped-mode gallery).
+    /// The probe image (a camera frame, or a face crop for a cropped-mode gallery); `-` reads one image from stdin.
     #[arg(value_name = "IMAGE")]
     pub image: PathBuf,
     /// File holding the gallery key (default: the WAVEGATE_KEY environment variable).
@@ -148,7 +148,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
     let gallery = Gallery::open(&args.gallery, &key)?;
     args.state.check(&gallery)?;
-    let image = read_image(&args.image, &Limits::default())?;
+    let image = super::input::read_probe_input(&args.image, &Limits::default())?;
     let mut checkpoint = Checkpoint::new(gallery, checkpoint_options(args.audit.as_deref()))?;
     let out = checkpoint.verify(&image.probe(), &claim)?;
     if json {

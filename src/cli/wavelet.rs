@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::bail;
-use wavegate::imageio::{Limits, read_grey, write_png_grey};
+use wavegate::imageio::{Limits, write_png_grey};
 use wavegate::wavelet::{Boundary, MosaicOptions, Wavelet, mosaic, wavedec2};
 
 use super::edges::WaveletArg;
@@ -41,7 +41,7 @@ impl From<BoundaryArg> for Boundary {
     --levels may be at most log2 of the image's smaller side."
 )]
 pub struct Args {
-    /// Input image file (PNG, JPEG, PGM/PPM, BMP, GIF or TIFF; colour is converted to grey).
+    /// Input image file (PNG, JPEG, PGM/PPM, BMP, GIF or TIFF; colour is converted to grey); `-` reads one image from stdin.
     pub input: PathBuf,
 
     /// Output PNG file (overwritten if it exists).
@@ -92,7 +92,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let wavelet = Wavelet::from(args.wavelet);
     let boundary = Boundary::from(args.boundary);
     let levels = args.levels.get();
-    let grey = read_grey(&args.input, &Limits::default())?;
+    let grey = super::input::read_grey_input(&args.input, &Limits::default())?;
     let (width, height) = grey.dims();
     let deepest = max_levels(width, height);
     if levels > deepest {

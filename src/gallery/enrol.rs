@@ -79,11 +79,18 @@ impl ProbeImage {
 /// SHA-256 of its bytes.
 pub fn read_image(path: &Path, limits: &Limits) -> Result<ProbeImage> {
     let bytes = crate::imageio::read_bytes(path, limits)?;
-    let grey = decode_grey(&bytes, path, limits)?;
+    probe_image_from_bytes(&bytes, &path.display().to_string(), limits)
+}
+
+/// Decodes an image already read (from a stream, for example a camera pipeline's stdin)
+/// within `limits`, keeping the SHA-256 of its bytes; `source` names it in messages and in
+/// the audit log.
+pub fn probe_image_from_bytes(bytes: &[u8], source: &str, limits: &Limits) -> Result<ProbeImage> {
+    let grey = decode_grey(bytes, Path::new(source), limits)?;
     Ok(ProbeImage {
         grey,
-        sha256: sha256_hex(&bytes),
-        source: path.display().to_string(),
+        sha256: sha256_hex(bytes),
+        source: source.to_string(),
     })
 }
 

@@ -268,3 +268,78 @@ fn detect_output_format_by_extension_and_stdout() {
     assert_eq!(o.status.code(), Some(2), "{}", show(&o));
     assert!(!bad.exists());
 }
+
+/// Runs `args` with `input` piped on stdin.
+fn wg_stdin(args: &[String], input: &[u8]) -> Output {
+    use std::io::Write as _;
+    let mut child = wg(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // A command that fails before reading closes its stdin: a broken pipe here is fine.
+    let _ = stdin.write_all(input);
+    drop(stdin);
+    child.wait_with_output().unwrap()
+}
+
+/// An image argument of `-` reads the image from stdin (a camera pipeline): `verify` decides
+/// the same as from the file and audits the source as `<stdin>`; `detect -` finds the same
+/// faces; an empty or truncated stream is exit 2 with one line naming `<stdin>`.
+#[test]
+fn image_from_stdin() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("g");
+    copy_dir(&repo().join("gallery"), &g);
+    let s = |p: &Path| p.display().to_string();
+    let probe = repo().join("tests/data/probes/s7_8.pgm");
+    let bytes = std::fs::read(&probe).unwrap();
+    let audit = dir.path().join("audit.log");
+    let verify = |image: &str| -> Vec<String> {
+        [
+            "--json",
+            "verify",
+            "--gallery",
+            &s(&g),
+            "--state",
+            &s(&dir.path().join("state.json")),
+            "--audit",
+            &s(&audit),
+            "--claim",
+            "s7",
+            image,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let from_file = wg(&verify(&s(&probe))).output().unwrap();
+    let from_stdin = wg_stdin(&verify("-"), &bytes);
+    assert_eq!(from_stdin.status.code(), Some(0), "{}", show(&from_stdin));
+    let score = |o: &Output| {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (v["decision"].clone(), v["score"].clone())
+    };
+    assert_eq!(score(&from_stdin), score(&from_file));
+    let log = std::fs::read_to_string(&audit).unwrap();
+    assert!(log.lines().last().unwrap().contains("<stdin>"), "{log}");
+
+    let scene = repo().join("tests/data/scenes/scene01.jpg");
+    let detect = |image: &str| ["--json".to_string(), "detect".into(), image.into()].to_vec();
+    let a = wg(&detect(&s(&scene))).output().unwrap();
+    let b = wg_stdin(&detect("-"), &std::fs::read(&scene).unwrap());
+    assert_eq!(b.status.code(), Some(0), "{}", show(&b));
+    assert_eq!(a.stdout, b.stdout);
+
+    for input in [&b""[..], &bytes[..40]] {
+        let o = wg_stdin(&["detect".into(), "-".into()], input);
+        no_panic(&o, "detect - with a bad stream");
+        assert_eq!(o.status.code(), Some(2), "{}", show(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("<stdin>") && err.trim().lines().count() == 1,
+            "{err}"
+        );
+    }
+}
