@@ -5,8 +5,8 @@ use super::out::{errln, outln};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use super::progress::Progress;
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use wavegate::face::{FacePipeline, PipelineOptions};
 use wavegate::gallery::{self as gallery, ChangeReport, PersonEnrolment, Prepared, SkippedImage};
@@ -249,21 +249,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let total: usize = people.iter().map(|p| p.images.len()).sum();
     let all_images: Vec<PathBuf> = people.iter().flat_map(|p| p.images.clone()).collect();
-    let bar = if json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(total as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} images {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = Progress::new(total as u64, "enroll", "images");
     let mut pipeline = FacePipeline::new(PipelineOptions::default())?;
     let limits = Limits::default();
     let mut skipped: Vec<SkippedImage> = Vec::new();
     let mut enrolments = Vec::with_capacity(people.len());
     for PersonFiles { id, name, images } in people {
-        bar.set_message(id.to_string());
+        bar.set_message(id.as_str());
         let mut accepted = Vec::new();
         for path in images {
             match gallery::prepare_image(&mut pipeline, &path, mode, &limits)? {
@@ -284,7 +276,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             images: accepted,
         });
     }
-    bar.finish_and_clear();
+    bar.finish();
     let options = EnrolOptions {
         target_fmr: args.fmr,
         key_hint: args.key_hint.clone(),

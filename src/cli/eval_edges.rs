@@ -2,13 +2,12 @@
 //! precomputed soft boundary maps.
 
 use super::out::outln;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use super::progress::Progress;
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wavegate::edges::{Method, soft_boundaries};
 use wavegate::eval::bsds::dataset::{DatasetItem, Split, evaluate_dataset, list_split, quantize};
 use wavegate::eval::bsds::{BenchmarkOptions, EdgeEvalSummary};
@@ -145,7 +144,11 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 items[0].id
             );
         }
-        let bar = progress_bar(chosen.len() as u64, source.name(), json);
+        let bar = Progress::new(
+            chosen.len() as u64,
+            &format!("eval edges {}", source.name()),
+            "images",
+        );
         let limits = Limits::default();
         let start = Instant::now();
         let report = evaluate_dataset(
@@ -162,7 +165,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         )
         .with_context(|| format!("scoring {}", source.name()))?;
         let seconds = start.elapsed().as_secs_f64();
-        bar.finish_and_clear();
+        bar.finish();
         results.push(EdgeEvalSummary::new(source.name(), &report, seconds));
     }
 
@@ -206,19 +209,4 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// A progress bar on stderr, hidden with --json or when stderr is not a terminal.
-fn progress_bar(len: u64, name: &str, json: bool) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    if json || !std::io::stderr().is_terminal() {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    if let Ok(style) =
-        ProgressStyle::with_template("{prefix:>9} [{bar:40}] {pos}/{len} images {elapsed}")
-    {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_prefix(name.to_string());
-    bar
 }

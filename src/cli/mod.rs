@@ -21,6 +21,7 @@ mod lines;
 mod obstacles;
 pub mod out;
 mod predict;
+mod progress;
 mod teleop;
 mod verify;
 mod wavelet;

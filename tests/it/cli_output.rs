@@ -343,3 +343,55 @@ fn image_from_stdin() {
         );
     }
 }
+
+/// Long work prints a progress line on stderr when stderr is not a terminal (here every
+/// unit, through the tests' knob; every 5 s in the field): `enroll --from-dir` and
+/// `eval edges`, with and without `--json`, and stdout keeps only the result.
+#[test]
+fn progress_lines_when_stderr_is_not_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let g = dir.path().join("g");
+    let mut enroll = wg(&[
+        "--json".into(),
+        "enroll".into(),
+        "--gallery".into(),
+        s(&g),
+        "--state".into(),
+        s(&dir.path().join("state.json")),
+        "--cropped".into(),
+        "--from-dir".into(),
+        s(&repo().join("tests/data/checkpoint")),
+    ]);
+    let o = enroll.env("WAVEGATE_PROGRESS_EVERY", "0").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("enroll: ")).collect();
+    assert!(!lines.is_empty(), "{}", show(&o));
+    let last = lines.last().unwrap();
+    assert!(last.contains("images (100%)"), "{last}");
+    serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("stdout is the JSON alone");
+
+    let bsds = crate::shared::shared_data("bsds500");
+    let mut eval = wg(&[
+        "eval".into(),
+        "edges".into(),
+        "--bsds".into(),
+        s(&bsds),
+        "--split".into(),
+        "test".into(),
+        "--pb".into(),
+        s(&bsds.join("bench_sample/pb_png")),
+        "--thresholds".into(),
+        "3".into(),
+    ]);
+    let o = eval.env("WAVEGATE_PROGRESS_EVERY", "0").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("eval edges pb: 5/5 images (100%)"),
+        "{}",
+        show(&o)
+    );
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("eval edges pb:"));
+}
