@@ -9,6 +9,7 @@ mod faces;
 mod hri;
 mod metrics;
 mod predict;
+mod readme;
 mod robot;
 mod scenes;
 mod shared;
