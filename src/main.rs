@@ -64,10 +64,12 @@ fn main() -> ExitCode {
         }
     };
     let json = args.json;
-    let result = cli::run(args).and_then(|code| {
-        cli::out::finish()?;
-        Ok(code)
-    });
+    let result = cli::check(&args)
+        .and_then(|()| cli::run(args))
+        .and_then(|code| {
+            cli::out::finish()?;
+            Ok(code)
+        });
     match result {
         Ok(code) => code,
         Err(err) => {

@@ -4,13 +4,12 @@ use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use image::Rgb;
 use imageproc::drawing::draw_hollow_rect_mut;
 use imageproc::rect::Rect;
 
 use wavegate::face::{DetectOptions, FaceBox, FaceDetector};
-use wavegate::imageio::{Limits, read_grey, to_gray_image, write_png_rgb};
+use wavegate::imageio::{Limits, read_grey, to_gray_image};
 
 /// Arguments of `wavegate detect`.
 #[derive(Debug, clap::Args)]
@@ -39,6 +38,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         max_face: args.max_face,
         ..DetectOptions::default()
     };
+    if let Some(out) = &args.output {
+        super::picture::check_output(out, json)?;
+    }
     if args.repeat.is_some() && super::input::is_stdin(&args.image) {
         anyhow::bail!("--repeat reads the image again for every run: give a file, not `-` (stdin)");
     }
@@ -158,45 +160,7 @@ fn draw(
             }
         }
     }
-    write_overlay(&rgb, out)
-}
-
-/// Writes the overlay in the format its extension names (PNG, JPEG, BMP, TIFF, GIF, PNM),
-/// or as PNG on stdout for `-`; any other extension is refused before writing.
-fn write_overlay(rgb: &image::RgbImage, out: &std::path::Path) -> anyhow::Result<()> {
-    use image::ImageFormat;
-    if out.as_os_str() == "-" {
-        let mut bytes = Vec::new();
-        rgb.write_to(&mut std::io::Cursor::new(&mut bytes), ImageFormat::Png)
-            .with_context(|| "encoding the overlay as PNG".to_string())?;
-        std::io::Write::write_all(&mut super::out::stdout(), &bytes)?;
-        return Ok(());
-    }
-    let format = ImageFormat::from_path(out).ok().filter(|f| {
-        matches!(
-            f,
-            ImageFormat::Png
-                | ImageFormat::Jpeg
-                | ImageFormat::Bmp
-                | ImageFormat::Tiff
-                | ImageFormat::Gif
-                | ImageFormat::Pnm
-        )
-    });
-    match format {
-        Some(ImageFormat::Png) => {
-            write_png_rgb(out, rgb).with_context(|| format!("writing {}", out.display()))?
-        }
-        Some(f) => rgb
-            .save_with_format(out, f)
-            .with_context(|| format!("writing {}", out.display()))?,
-        None => anyhow::bail!(
-            "{}: unknown output format (expected .png, .jpg, .jpeg, .bmp, .tif, .tiff, .gif, \
-             .pgm/.ppm, or - for PNG on stdout)",
-            out.display()
-        ),
-    }
-    Ok(())
+    super::picture::write_rgb(&rgb, out)
 }
 
 /// One found face as the text output prints it (`face 1: x .. y .. width .. height ..`).

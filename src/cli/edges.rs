@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use wavegate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_binary, wavelet_edges};
 use wavegate::edges::{Method, binary, detect};
-use wavegate::imageio::{Limits, write_png_grey};
+use wavegate::imageio::Limits;
 use wavegate::plane::Plane;
 use wavegate::wavelet::Wavelet;
 
@@ -141,6 +141,7 @@ struct Summary<'a> {
 
 /// Runs `wavegate edges`.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    super::picture::check_output(&args.output, json)?;
     let method = Method::from(args.method);
     if method != Method::Wavelet
         && (args.wavelet.is_some() || args.levels.is_some() || args.first_level.is_some())
@@ -174,7 +175,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         let view = strength_to_u8(&strength, VIEW_QUANTILE);
         (view.picture, Some(view.white_at), None)
     };
-    write_png_grey(&args.output, &picture)?;
+    super::picture::write_grey(&picture, &args.output)?;
+    if super::picture::on_stdout(&args.output) {
+        return Ok(ExitCode::SUCCESS);
+    }
 
     let summary = Summary {
         input: &args.input,

@@ -171,7 +171,8 @@ fn text(out: &HriFrame) -> String {
     )
 }
 
-pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+/// The checks of the options that need no frame, gallery or socket.
+pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
     let footprint = footprint(&args.robot)?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!(
@@ -186,6 +187,11 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             args.votes
         );
     }
+    Ok(footprint)
+}
+
+pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    let footprint = check(&args)?;
     let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
     let gallery = Gallery::open(&args.gallery, &key)?;
     let options = CheckpointOptions {

@@ -4,13 +4,12 @@ use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use image::{Rgb, RgbImage};
 use imageproc::drawing::draw_line_segment_mut;
 
 use wavegate::face::lines::crop_to_u8;
 use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, line_edge_map, line_profiles};
-use wavegate::imageio::{Limits, write_png_rgb};
+use wavegate::imageio::Limits;
 
 /// Arguments of `wavegate lines`.
 #[derive(Debug, clap::Args)]
@@ -30,6 +29,7 @@ pub struct Args {
 
 /// Runs the command: exit 0 when drawn, 1 when no face was found, 2 on error.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    super::picture::check_output(&args.output, json)?;
     let frame = super::input::read_grey_input(&args.image, &Limits::default())?;
     let options = PipelineOptions::default();
     let mut pipeline = FacePipeline::new(options)?;
@@ -78,8 +78,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         let b = ((seg.b.x + 0.5) * s, (seg.b.y + 0.5) * s);
         draw_line_segment_mut(&mut rgb, a, b, Rgb([60, 255, 60]));
     }
-    write_png_rgb(&args.output, &rgb)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    super::picture::write_rgb(&rgb, &args.output)?;
+    if super::picture::on_stdout(&args.output) {
+        return Ok(ExitCode::SUCCESS);
+    }
     if json {
         outln!(
             "{}",

@@ -20,6 +20,7 @@ mod key;
 mod lines;
 mod obstacles;
 pub mod out;
+mod picture;
 mod predict;
 mod progress;
 mod teleop;
@@ -119,6 +120,23 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
         Command::Hri(a) => hri::run(a, json),
     }
+}
+
+/// The argument checks that need no file, socket or gallery: a bad value fails here, before
+/// any I/O, with the same message as when the command itself meets it. `main` calls it
+/// between clap and [`run`]; the `cli_args` fuzz target drives it after clap.
+pub fn check(cli: &Cli) -> anyhow::Result<()> {
+    match &cli.command {
+        Command::Verify(a) => {
+            wavegate::StaffId::new(a.claim.as_str())?;
+        }
+        Command::Obstacles(a) => obstacles::check(a, cli.json)?,
+        Command::Hri(a) => {
+            hri::check(a)?;
+        }
+        _ => {}
+    }
+    Ok(())
 }
 
 /// The JSON document printed on stdout for every error under `--json`.

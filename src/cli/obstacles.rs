@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use wavegate::imageio::{Limits, read_grey, write_png_rgb};
+use wavegate::imageio::{Limits, read_grey};
 use wavegate::robot::floor::{FloorExtent, FloorGridOptions, FloorMap, Homography};
 use wavegate::robot::footprint::{Footprint, Point};
 use wavegate::robot::force::{Combine, ForceLaw, ForceOptions};
@@ -336,14 +336,22 @@ fn prepare(args: &Args, width: usize, height: usize) -> anyhow::Result<ObstacleS
     )?)
 }
 
-/// Runs `wavegate obstacles`.
-pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
-    // Check the options that need no image first, so that bad values fail fast.
-    footprint(&args)?.validate()?;
-    step_options(&args, args.homography.is_some())?;
+/// The checks of the options that need no image, so that bad values fail fast.
+pub(super) fn check(args: &Args, json: bool) -> anyhow::Result<()> {
+    if let Some(out) = &args.output {
+        super::picture::check_output(out, json)?;
+    }
+    footprint(args)?.validate()?;
+    step_options(args, args.homography.is_some())?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: expected a positive frame rate", args.fps);
     }
+    Ok(())
+}
+
+/// Runs `wavegate obstacles`.
+pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    check(&args, json)?;
     match &args.image {
         Some(image) => single(&args, image, json),
         None => sequence(&args),
@@ -366,7 +374,10 @@ fn single(args: &Args, image: &Path, json: bool) -> anyhow::Result<ExitCode> {
             force.influence / cell,
             force.max,
         );
-        write_png_rgb(path, &picture)?;
+        super::picture::write_rgb(&picture, path)?;
+        if super::picture::on_stdout(path) {
+            return Ok(ExitCode::SUCCESS);
+        }
     }
     let text = if json {
         serde_json::to_string(&reading)?

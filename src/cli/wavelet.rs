@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::bail;
-use wavegate::imageio::{Limits, write_png_grey};
+use wavegate::imageio::Limits;
 use wavegate::wavelet::{Boundary, MosaicOptions, Wavelet, mosaic, wavedec2};
 
 use super::edges::WaveletArg;
@@ -89,6 +89,7 @@ fn max_levels(width: usize, height: usize) -> usize {
 
 /// Runs `wavegate wavelet`.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
+    super::picture::check_output(&args.output, json)?;
     let wavelet = Wavelet::from(args.wavelet);
     let boundary = Boundary::from(args.boundary);
     let levels = args.levels.get();
@@ -108,7 +109,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             gap: usize::from(args.gap),
         },
     );
-    write_png_grey(&args.output, &picture)?;
+    super::picture::write_grey(&picture, &args.output)?;
+    if super::picture::on_stdout(&args.output) {
+        return Ok(ExitCode::SUCCESS);
+    }
 
     let summary = Summary {
         input: &args.input,

@@ -395,3 +395,71 @@ fn progress_lines_when_stderr_is_not_a_terminal() {
     );
     assert!(!String::from_utf8_lossy(&o.stdout).contains("eval edges pb:"));
 }
+
+/// Every command that draws a picture with `-o` writes the format the extension names,
+/// refuses an unknown extension before any work (exit 2, nothing written), writes PNG on
+/// stdout for `-` (no file named `-`, nothing else on stdout), and refuses `-o -` with
+/// `--json`, which needs stdout too.
+#[test]
+fn picture_outputs_follow_the_extension_and_dash() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let photo = s(&repo().join("tests/data/images/253055.jpg"));
+    let crop = s(&repo().join("tests/data/probes/s7_8.pgm"));
+    let commands: Vec<Vec<String>> = vec![
+        vec!["edges".into(), photo.clone()],
+        vec!["wavelet".into(), photo.clone()],
+        vec!["lines".into(), crop.clone(), "--cropped".into()],
+        vec![
+            "obstacles".into(),
+            photo,
+            "--robot".into(),
+            "240,300,20".into(),
+        ],
+        vec!["detect".into(), crop],
+    ];
+    for base in commands {
+        let with = |json: bool, out: &str| {
+            let mut v: Vec<String> = if json { vec!["--json".into()] } else { vec![] };
+            v.extend(base.iter().cloned());
+            v.extend(["-o".to_string(), out.to_string()]);
+            let o = wg(&v).current_dir(dir.path()).output().unwrap();
+            no_panic(&o, &v.join(" "));
+            o
+        };
+        let what = &base[0];
+        let jpg = dir.path().join(format!("{what}.jpg"));
+        let o = with(false, &s(&jpg));
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{what}: {}",
+            show(&o)
+        );
+        assert_eq!(
+            &std::fs::read(&jpg).unwrap()[..2],
+            &[0xFF, 0xD8],
+            "{what}: JPEG"
+        );
+        let bad = dir.path().join(format!("{what}.xyz"));
+        let o = with(false, &s(&bad));
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", show(&o));
+        assert!(!bad.exists(), "{what}: nothing written");
+        let o = with(false, "-");
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{what}: {}",
+            show(&o)
+        );
+        assert_eq!(
+            &o.stdout[..8],
+            b"\x89PNG\r\n\x1a\n",
+            "{what}: PNG on stdout"
+        );
+        image::load_from_memory(&o.stdout).expect("stdout is the PNG alone");
+        assert!(!dir.path().join("-").exists(), "{what}: no file named -");
+        let o = with(true, "-");
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", show(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["error"].as_str().unwrap().contains("-o -"), "{v}");
+    }
+}
