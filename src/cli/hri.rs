@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
+use super::out::errln;
 use anyhow::{Context, bail};
 use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
 use wavegate::hri::annotate::annotate;
@@ -16,7 +17,7 @@ use wavegate::imageio::{Limits, read_grey_sequence, write_png_rgb};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::robot::footprint::{Footprint, Point};
-use wavegate::teleop::{JitterOptions, Receiver, ReceiverOptions};
+use wavegate::teleop::{BackgroundReceiver, JitterOptions, ReceiverOptions};
 
 use super::verify::resolve_key;
 
@@ -256,15 +257,25 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             },
             idle: Duration::from_millis(args.idle),
         };
-        let mut receiver = Receiver::bind(listen, options, predictor)?;
+        // The socket is read on a thread of its own, so a slow step never stalls it; the
+        // loop takes the newest frame and the ones it had no time for are counted.
+        let receiver = BackgroundReceiver::spawn(listen, options, predictor)?;
+        let mut missed = 0;
         while run.frames < limit {
-            let Some(shown) = receiver.next_frame()? else {
+            let Some(live) = receiver.next_frame()? else {
                 break;
             };
-            let (kind, lines) = Shown::from_kind(shown.shown.kind);
-            if !run.frame(shown.shown.frame, shown.shown.index, kind, lines)? {
+            missed += live.missed;
+            let (kind, lines) = Shown::from_kind(live.kind);
+            if !run.frame(&live.frame, live.index, kind, lines)? {
                 break;
             }
+        }
+        if missed > 0 {
+            errln!(
+                "wavegate hri: {missed} frames shown by the link were skipped while the loop was \
+                 busy (it takes the newest)"
+            );
         }
     }
     Ok(ExitCode::SUCCESS)

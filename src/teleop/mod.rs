@@ -7,13 +7,16 @@
 //! - [`relay`]: a lossy network (seeded Gilbert–Elliott loss, delay, jitter);
 //! - [`jitter`] and [`conceal`]: the jitter buffer and the concealing viewer;
 //! - [`receiver`]: the socket-side receiver yielding one shown frame per deadline, marked
-//!   real, concealed (with how many lines) or predicted.
+//!   real, concealed (with how many lines) or predicted;
+//! - [`background`]: that receiver on a thread of its own, for a consumer slower than the
+//!   stream (the HRI loop).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
 use crate::{Error, Result};
 
+pub mod background;
 pub mod conceal;
 pub mod jitter;
 pub mod receiver;
@@ -23,6 +26,7 @@ pub mod rtp;
 pub mod sender;
 pub mod view;
 
+pub use background::{BackgroundReceiver, LiveFrame};
 pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
 pub use jitter::{FrameKind, JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
 pub use receiver::{Receiver, ReceiverOptions, Shown};
