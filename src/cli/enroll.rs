@@ -7,10 +7,10 @@ use std::process::ExitCode;
 
 use super::progress::Progress;
 use anyhow::Context;
-use serde_json::json;
+
 use wavegate::face::{FacePipeline, PipelineOptions};
 use wavegate::gallery::{self as gallery, ChangeReport, PersonEnrolment, Prepared, SkippedImage};
-use wavegate::gallery::{AcquisitionMode, EnrolOptions, ThresholdSource, Thresholds};
+use wavegate::gallery::{AcquisitionMode, EnrolOptions, EnrolSummary, ThresholdSource, Thresholds};
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
 
@@ -282,39 +282,21 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         key_hint: args.key_hint.clone(),
         ..EnrolOptions::default()
     };
-    let mut report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
+    let report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
     if report.changed {
         args.state.record(&args.gallery, report.gallery_version)?;
     }
-    let failures = skipped.iter().filter(|s| s.failure_to_enrol).count();
     if !json {
         for s in &report.skipped {
             errln!("skipped {}: {}", s.image, s.reason);
         }
     }
     let hint = crop_hint(mode, &skipped, total, &all_images);
-    skipped.append(&mut report.skipped);
+    let summary = EnrolSummary::new(report.clone(), skipped, total, hint);
     if json {
-        outln!(
-            "{}",
-            json!({
-                "changed": report.changed,
-                "gallery_version": report.gallery_version,
-                "enrolled": report.added,
-                "skipped": skipped,
-                "failures_to_enrol": failures,
-                "images_given": total,
-                "staff": report.staff,
-                "images": report.images,
-                "thresholds": report.thresholds,
-                "model": report.model,
-                "note": report.note,
-                "hint": hint,
-                "warning": report.thresholds.warning(),
-            })
-        );
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
-        for a in &report.added {
+        for a in &summary.enrolled {
             outln!(
                 "enrolled {}: {} image(s) added, {} in all{}",
                 a.staff_id,
@@ -323,8 +305,11 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 if a.new_person { " (new)" } else { "" }
             );
         }
-        outln!("failures to enrol (no usable face): {failures} of {total} image(s)");
-        if let Some(h) = &hint {
+        outln!(
+            "failures to enrol (no usable face): {} of {total} image(s)",
+            summary.failures_to_enrol
+        );
+        if let Some(h) = &summary.hint {
             outln!("hint: {h}");
         }
         if report.changed {

@@ -5,9 +5,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Subcommand;
-use serde_json::json;
 use wavegate::gallery as enrol;
-use wavegate::gallery::{EnrolOptions, Gallery, StaffRecord};
+use wavegate::gallery::{CheckSummary, EnrolOptions, Gallery, GalleryOverview, StaffListing};
 use wavegate::matcher::StaffId;
 
 use super::enroll::{print_report, threshold_text};
@@ -87,33 +86,23 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
             c.state.check(&g)?;
-            let m = g.manifest();
+            let listing = StaffListing::of(&g);
             if json {
-                let staff: Vec<_> = natural_order(&m.staff)
-                    .into_iter()
-                    .map(|s| {
-                        json!({"staff_id": s.id, "name": s.name, "role": s.role,
-                               "images": s.images.len(), "enrolled": s.enrolled})
-                    })
-                    .collect();
-                outln!(
-                    "{}",
-                    json!({"gallery_version": g.version(), "acquisition": m.acquisition, "staff": staff})
-                );
+                outln!("{}", serde_json::to_string(&listing)?);
             } else {
                 outln!(
                     "gallery version {} ({} mode): {} staff",
-                    g.version(),
-                    m.acquisition,
-                    m.staff.len()
+                    listing.gallery_version,
+                    listing.acquisition,
+                    listing.staff.len()
                 );
-                for s in natural_order(&m.staff) {
+                for s in &listing.staff {
                     outln!(
                         "{:<16} {:<24} {:<12} {:>3} image(s)  enrolled {}",
-                        s.id,
+                        s.staff_id,
                         s.name,
                         s.role.as_deref().unwrap_or("-"),
-                        s.images.len(),
+                        s.images,
                         s.enrolled
                     );
                 }
@@ -124,34 +113,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             let key = resolve_key(c.key_file.as_deref(), &c.gallery)?;
             let g = Gallery::open(&c.gallery, &key)?;
             c.state.check(&g)?;
-            let m = g.manifest();
-            let t = g.thresholds();
-            let person = match &id {
-                None => None,
-                Some(id) => {
-                    let id = StaffId::new(id.as_str())?;
-                    Some(g.staff(&id).cloned().ok_or_else(|| {
-                        anyhow::anyhow!("{}: staff id {id} is not enrolled", c.gallery.display())
-                    })?)
-                }
-            };
+            let person = id.as_deref().map(StaffId::new).transpose()?;
+            let overview = GalleryOverview::of(&g, person.as_ref())?;
+            let (m, t, person) = (g.manifest(), g.thresholds(), &overview.staff);
             if json {
-                outln!(
-                    "{}",
-                    json!({
-                        "gallery_version": g.version(),
-                        "acquisition": m.acquisition,
-                        "created": m.created,
-                        "updated": m.updated,
-                        "model": m.model,
-                        "staff_count": m.staff.len(),
-                        "staff": person,
-                        "thresholds": t,
-                        "warning": t.warning(),
-                    })
-                );
+                outln!("{}", serde_json::to_string(&overview)?);
             } else {
-                if let Some(s) = &person {
+                if let Some(s) = person {
                     outln!("staff id   {}", s.id);
                     outln!("name       {}", s.name);
                     outln!("role       {}", s.role.as_deref().unwrap_or("-"));
@@ -212,10 +180,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             if json {
                 outln!(
                     "{}",
-                    json!({"ok": true, "gallery_version": report.gallery_version,
-                           "staff": report.staff, "images": report.images, "files": report.files,
-                           "key_id": report.key_id, "leftovers": report.leftovers,
-                           "warning": warning})
+                    serde_json::to_string(&CheckSummary::new(report, warning.clone()))?
                 );
             } else {
                 outln!(
@@ -281,60 +246,5 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-    }
-}
-
-/// Staff in natural id order (s1, s2, s10), for listing.
-fn natural_order(staff: &[StaffRecord]) -> Vec<&StaffRecord> {
-    let mut v: Vec<&StaffRecord> = staff.iter().collect();
-    v.sort_by(|a, b| natural_cmp(&a.id, &b.id));
-    v
-}
-
-/// Compares ids with runs of digits compared as numbers ("s2" < "s10").
-fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
-    fn parts(s: &str) -> Vec<(bool, &str)> {
-        let mut out = Vec::new();
-        let mut start = 0;
-        let bytes = s.as_bytes();
-        for i in 1..=bytes.len() {
-            if i == bytes.len() || bytes[i].is_ascii_digit() != bytes[start].is_ascii_digit() {
-                out.push((bytes[start].is_ascii_digit(), &s[start..i]));
-                start = i;
-            }
-        }
-        out
-    }
-    let (pa, pb) = (parts(a), parts(b));
-    for (x, y) in pa.iter().zip(&pb) {
-        let o = match (x, y) {
-            ((true, x), (true, y)) => {
-                let (tx, ty) = (x.trim_start_matches('0'), y.trim_start_matches('0'));
-                tx.len()
-                    .cmp(&ty.len())
-                    .then_with(|| tx.cmp(ty))
-                    .then_with(|| x.len().cmp(&y.len()))
-            }
-            ((_, x), (_, y)) => x.cmp(y),
-        };
-        if o.is_ne() {
-            return o;
-        }
-    }
-    pa.len().cmp(&pb.len()).then_with(|| a.cmp(b))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::natural_cmp;
-
-    #[test]
-    fn ids_sort_naturally() {
-        let mut ids = vec!["s10", "s2", "s1", "a", "s02", "s1b", "s1a", "b7", "b10", ""];
-        ids.sort_by(|a, b| natural_cmp(a, b));
-        assert_eq!(
-            ids,
-            ["", "a", "b7", "b10", "s1", "s1a", "s1b", "s2", "s02", "s10"]
-        );
     }
 }

@@ -36,6 +36,7 @@ mod integrity;
 mod manifest;
 mod rollback;
 mod store;
+mod summary;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -59,6 +60,9 @@ pub use manifest::{
 };
 pub use rollback::{
     AcceptedVersion, RestoreReport, STATE_ENV, VersionCheck, VersionState, restore,
+};
+pub use summary::{
+    CheckSummary, EnrolSummary, GalleryOverview, StaffEntry, StaffListing, natural_cmp,
 };
 
 use crate::error::{Error, Result};

@@ -641,6 +641,7 @@ fn concurrent_enrolments_all_arrive() {
         .arg(&g));
     assert_eq!(code(&o), 0, "{}", text(&o));
     assert_eq!(json(&o)["gallery_version"], 5, "one version per enrolment");
+    assert_eq!(json(&o)["schema_version"], 1, "typed: {}", text(&o));
 }
 
 /// The bundled demo gallery (committed in `gallery/`); its absence is a failure.
