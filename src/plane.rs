@@ -102,15 +102,18 @@ impl<T: Copy> Plane<T> {
         &mut self.data[y * self.width..(y + 1) * self.width]
     }
 
-    /// The sample at (x, y). Panics when out of range (a caller bug).
+    /// The sample at (x, y). Out of range is a caller bug: it panics (for `x`, in builds with
+    /// debug assertions, as the tests run; release builds keep the hot loops unchecked).
     #[track_caller]
     pub fn get(&self, x: usize, y: usize) -> T {
+        debug_assert!(x < self.width, "x {x} out of range of width {}", self.width);
         self.data[y * self.width + x]
     }
 
     /// Sets the sample at (x, y).
     #[track_caller]
     pub fn set(&mut self, x: usize, y: usize, value: T) {
+        debug_assert!(x < self.width, "x {x} out of range of width {}", self.width);
         self.data[y * self.width + x] = value;
     }
 

@@ -8,7 +8,7 @@ use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_hollow_rect_mut, draw_line_segment_mut};
 use imageproc::rect::Rect;
 
-use crate::font::draw_text;
+use crate::font::{draw_text, text_width};
 use crate::hri::{HriFrame, Shown};
 use crate::plane::Plane;
 use crate::robot::picture::{draw_footprint, draw_force_arrow};
@@ -21,6 +21,18 @@ const NEAREST: Rgb<u8> = Rgb([255, 0, 255]);
 const STATUS_BG: Rgb<u8> = Rgb([0, 0, 0]);
 const STATUS: Rgb<u8> = Rgb([255, 255, 255]);
 const SHOWN_NOT_REAL: Rgb<u8> = Rgb([255, 120, 0]);
+/// Height of the name label: the font's 7 rows at scale 2.
+const LABEL_HEIGHT: i64 = 14;
+
+/// Font scale of the status line for an image `width` wide.
+fn status_scale(width: u32) -> u32 {
+    if width >= 480 { 2 } else { 1 }
+}
+
+/// Height of the status line's black bar.
+fn status_height(width: u32) -> u32 {
+    9 * status_scale(width) + 2
+}
 
 /// Draws one HRI frame (see the module): `frame` the grey picture shown, `mask` the obstacle
 /// mask of the step (nonzero = obstacle edge, same size; another size is not drawn),
@@ -58,8 +70,21 @@ pub fn annotate(
             Some(p) => format!("{} {:.2}", p.name, p.score),
             None => "UNKNOWN".to_string(),
         };
-        let y = i64::from(face.y) - 18;
-        draw_text(&mut img, i64::from(face.x), y.max(0), &label, 2, colour);
+        // Above the box; below it when the box touches the top (the status line is there);
+        // inside it as a last resort. Shifted left so that it ends inside the frame.
+        let (fw, fh) = (i64::from(img.width()), i64::from(img.height()));
+        let above = i64::from(face.y) - LABEL_HEIGHT - 2;
+        let below = i64::from(face.y) + i64::from(face.height) + 2;
+        let y = if above >= i64::from(status_height(img.width())) {
+            above
+        } else if below + LABEL_HEIGHT <= fh {
+            below
+        } else {
+            i64::from(face.y) + 2
+        };
+        let width = i64::from(text_width(&label, 2));
+        let x = i64::from(face.x).min(fw - width).max(0);
+        draw_text(&mut img, x, y, &label, 2, colour);
     }
     let footprint = step.robot().footprint_cells();
     draw_footprint(&mut img, footprint);
@@ -87,8 +112,8 @@ fn draw_status(img: &mut RgbImage, out: &HriFrame) {
         "FRAME {}  {}  CLEARANCE {}  FORCE {:.2}",
         out.frame, shown, clearance, out.force.magnitude
     );
-    let scale = if img.width() >= 480 { 2 } else { 1 };
-    let bar = 9 * scale + 2;
+    let scale = status_scale(img.width());
+    let bar = status_height(img.width());
     let width = img.width();
     for y in 0..bar.min(img.height()) {
         for x in 0..width {
