@@ -27,6 +27,19 @@ pub struct Args {
     pub scale: u32,
 }
 
+/// What `lines --json` prints.
+#[derive(serde::Serialize)]
+struct Summary<'a> {
+    schema_version: u32,
+    /// The face found, or null (with `message`) when none was.
+    face: Option<wavegate::face::FaceBox>,
+    faces_found: usize,
+    segments: usize,
+    feature_rows: Option<wavegate::face::FeatureRows>,
+    output: Option<&'a std::path::Path>,
+    message: Option<&'static str>,
+}
+
 /// Runs the command: exit 0 when drawn, 1 when no face was found, 2 on error.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     super::picture::check_output(&args.output, json)?;
@@ -40,10 +53,16 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let Some(face) = pipeline.normalise(&frame, acquisition)? else {
         if json {
-            outln!(
-                "{}",
-                serde_json::json!({ "face": null, "message": "no face found" })
-            );
+            let summary = Summary {
+                schema_version: wavegate::SCHEMA_VERSION,
+                face: None,
+                faces_found: 0,
+                segments: 0,
+                feature_rows: None,
+                output: None,
+                message: Some("no face found"),
+            };
+            outln!("{}", serde_json::to_string(&summary)?);
         } else {
             errln!("wavegate: no face found in {}", args.image.display());
         }
@@ -83,16 +102,16 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     if json {
-        outln!(
-            "{}",
-            serde_json::json!({
-                "face": face.face,
-                "faces_found": face.faces_found,
-                "segments": map.segments.len(),
-                "feature_rows": profiles.features,
-                "output": args.output,
-            })
-        );
+        let summary = Summary {
+            schema_version: wavegate::SCHEMA_VERSION,
+            face: Some(face.face),
+            faces_found: face.faces_found,
+            segments: map.segments.len(),
+            feature_rows: Some(profiles.features),
+            output: Some(&args.output),
+            message: None,
+        };
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
         outln!(
             "{} line segments; rows: brows {} eyes {} nose {} mouth {}; faces found {}; wrote {}",
