@@ -27,7 +27,8 @@ pub struct Args {
     #[arg(long, default_value_t = DetectOptions::default().max_face)]
     pub max_face: u32,
     /// Also time N runs (decode + detect, and decode + detect + align + normalise +
-    /// features) and print the medians in milliseconds on stderr (or in the JSON).
+    /// features) by this thread's CPU time and print the medians in milliseconds on stderr
+    /// (or in the JSON).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub repeat: Option<u32>,
 }
@@ -101,9 +102,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Median milliseconds of (decode + detect) and (decode + whole face chain + features).
+/// Median milliseconds of (decode + detect) and (decode + whole face chain + features), by
+/// the thread's CPU time (the wall clock where there is none).
 fn time_runs(path: &std::path::Path, options: DetectOptions, n: u32) -> anyhow::Result<(f64, f64)> {
-    use std::time::Instant;
+    let origin = std::time::Instant::now();
+    let now = || {
+        wavegate::eval::clock::thread_cpu_seconds()
+            .unwrap_or_else(|| origin.elapsed().as_secs_f64())
+    };
     use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, features};
     let mut detector = FaceDetector::new(options)?;
     let mut pipeline = FacePipeline::new(PipelineOptions {
@@ -117,16 +123,16 @@ fn time_runs(path: &std::path::Path, options: DetectOptions, n: u32) -> anyhow::
     let mut a = Vec::new();
     let mut b = Vec::new();
     for _ in 0..n {
-        let t = Instant::now();
+        let t = now();
         let frame = read_grey(path, &Limits::default())?;
         std::hint::black_box(detector.detect(&frame)?);
-        a.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
+        a.push((now() - t) * 1e3);
+        let t = now();
         let frame = read_grey(path, &Limits::default())?;
         if let Some(face) = pipeline.normalise(&frame, Acquisition::Frame)? {
             std::hint::black_box(features(&face));
         }
-        b.push(t.elapsed().as_secs_f64() * 1e3);
+        b.push((now() - t) * 1e3);
     }
     Ok((median(a), median(b)))
 }

@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench_detect;
 mod bench_edges;
 mod bench_match;
 mod bench_robot;
@@ -92,6 +93,8 @@ pub enum BenchCommand {
     Robot(bench_robot::Args),
     /// Time exact 1:N search (scan and k-d tree) at several gallery sizes.
     Match(bench_match::Args),
+    /// Time face detection per frame, against rustface in the same run (single thread).
+    Detect(bench_detect::Args),
 }
 
 /// Runs the parsed command; `Err` means exit code 2.
@@ -115,6 +118,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Robot(a)) => bench_robot::run(a, json),
         Command::Obstacles(a) => obstacles::run(a, json),
         Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
+        Command::Bench(BenchCommand::Detect(a)) => bench_detect::run(a, json),
         Command::Hri(a) => hri::run(a, json),
     }
 }

@@ -1,4 +1,5 @@
-//! Face detection in a whole frame with the bundled SeetaFace funnel cascade (`rustface`).
+//! Face detection in a whole frame with the bundled SeetaFace funnel cascade (our evaluator
+//! of it, [`super::funnel`]).
 //!
 //! The cascade scans 40 px windows over an image pyramid that starts at the frame's own
 //! scale, so faces under 40 px are never found and every size above is searched. We bound
@@ -10,11 +11,9 @@
 use image::imageops::FilterType;
 
 use crate::error::{Error, Result};
+use crate::face::funnel::{Funnel, ScanOptions};
 use crate::face::{FaceBox, resample};
 use crate::plane::Plane;
-
-/// The SeetaFace frontal model, BSD-2 (see `src/face/model/README.md`).
-static MODEL_BYTES: &[u8] = include_bytes!("model/seeta_fd_frontal_v1.0.bin");
 
 /// The cascade's fixed window side in pixels.
 const WINDOW: u32 = 40;
@@ -104,11 +103,10 @@ impl DetectOptions {
     }
 }
 
-/// A loaded face detector; build once, then call [`FaceDetector::detect`] per frame.
-///
-/// Not `Send` (the cascade is a non-`Send` trait object): build one per thread.
+/// A loaded face detector; build once, then call [`FaceDetector::detect`] per frame (it
+/// keeps its buffers between frames, so use one per thread).
 pub struct FaceDetector {
-    inner: Box<dyn rustface::Detector>,
+    funnel: Funnel,
     options: DetectOptions,
     /// The frame scaled for the search, kept between calls.
     scaled: Vec<u8>,
@@ -126,17 +124,8 @@ impl FaceDetector {
     /// Loads the bundled model and applies `options`.
     pub fn new(options: DetectOptions) -> Result<Self> {
         options.validate()?;
-        let model = rustface::read_model(MODEL_BYTES).map_err(|e| Error::Corrupt {
-            path: "src/face/model/seeta_fd_frontal_v1.0.bin".into(),
-            reason: format!("cannot load the bundled detector model: {e}"),
-        })?;
-        let mut inner = rustface::create_detector_with_model(model);
-        inner.set_min_face_size(WINDOW);
-        inner.set_pyramid_scale_factor(options.pyramid_scale);
-        inner.set_slide_window_step(options.step, options.step);
-        inner.set_score_thresh(options.score_threshold);
         Ok(FaceDetector {
-            inner,
+            funnel: Funnel::new()?,
             options,
             scaled: Vec::new(),
         })
@@ -193,20 +182,25 @@ impl FaceDetector {
             let grey = crate::imageio::to_gray_image(frame);
             self.scaled = image::imageops::resize(&grey, sw, sh, FilterType::Triangle).into_raw();
         }
-        // In scanned pixels, at most the scanned frame's shorter side (the cascade keeps the
-        // value as an i32: anything larger would wrap and lift the cap by accident).
+        // In scanned pixels, at most the scanned frame's shorter side.
         let max_face = ((self.options.max_face as f32 * scale).round() as u32).min(sw.min(sh));
-        self.inner.set_max_face_size(max_face.max(WINDOW));
-        let data = rustface::ImageData::new(&self.scaled, sw, sh);
-        let found = self.inner.detect(&data);
+        let scan = ScanOptions {
+            max_face: max_face.max(WINDOW) as usize,
+            pyramid_scale: self.options.pyramid_scale,
+            step: self.options.step as usize,
+            score_threshold: self.options.score_threshold,
+        };
+        let found = self
+            .funnel
+            .detect(&self.scaled, sw as usize, sh as usize, &scan);
         let mut boxes: Vec<FaceBox> = found
             .iter()
             .filter_map(|f| {
-                let b = f.bbox();
-                let x0 = (b.x() as f32 / scale).max(0.0);
-                let y0 = (b.y() as f32 / scale).max(0.0);
-                let x1 = ((b.x() as f32 + b.width() as f32) / scale).min(w as f32);
-                let y1 = ((b.y() as f32 + b.height() as f32) / scale).min(h as f32);
+                let (bx, by, side) = (f.x as f32, f.y as f32, f.side as f32);
+                let x0 = (bx / scale).max(0.0);
+                let y0 = (by / scale).max(0.0);
+                let x1 = ((bx + side) / scale).min(w as f32);
+                let y1 = ((by + side) / scale).min(h as f32);
                 if x1 - x0 < 1.0 || y1 - y0 < 1.0 {
                     return None;
                 }
@@ -215,7 +209,7 @@ impl FaceDetector {
                     y: y0.round() as u32,
                     width: (x1 - x0).round() as u32,
                     height: (y1 - y0).round() as u32,
-                    score: f.score() as f32,
+                    score: f.score as f32,
                 })
             })
             .collect();

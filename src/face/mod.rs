@@ -17,6 +17,7 @@ pub mod align;
 pub mod detect;
 pub mod eyes;
 pub mod feature;
+mod funnel;
 pub mod hausdorff;
 pub mod illumination;
 pub mod lines;
@@ -45,6 +46,40 @@ pub struct DetectTiming {
     pub detect_ms_median: f64,
     /// Median milliseconds of decoding, detection, alignment, normalisation and features.
     pub pipeline_ms_median: f64,
+}
+
+/// The bundled SeetaFace frontal detector model file (BSD-2, see `src/face/model/`), for
+/// callers that run another evaluator of it (the benchmark's peer).
+pub static DETECTOR_MODEL: &[u8] = funnel::MODEL_BYTES;
+
+/// `wavegate bench detect --json`: detection times per frame, ours and the peer's.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DetectBench {
+    /// Version of this JSON shape ([`crate::SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// Smallest face side searched, in pixels (up to the whole frame).
+    pub min_face: u32,
+    /// One row per frame.
+    pub rows: Vec<DetectBenchRow>,
+    /// Median over the frames of our median milliseconds.
+    pub median_ms: f64,
+    /// The same for the peer (`None` when it was not run).
+    pub peer_median_ms: Option<f64>,
+}
+
+/// One frame of [`DetectBench`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DetectBenchRow {
+    /// The frame's path.
+    pub image: String,
+    /// Faces we found.
+    pub faces: usize,
+    /// Our median milliseconds per detection.
+    pub median_ms: f64,
+    /// Faces the peer (rustface) found.
+    pub peer_faces: Option<usize>,
+    /// The peer's median milliseconds.
+    pub peer_median_ms: Option<f64>,
 }
 
 /// A face's box in frame pixels, clamped to the frame, with the detector's score.

@@ -150,3 +150,90 @@ fn default_detection_finds_a_face_filling_the_frame() {
     assert!(!boxes.is_empty(), "no face found in the 800x608 frame");
     assert!(boxes[0].width > 250, "largest face {:?}", boxes[0]);
 }
+
+/// A frame enlarged by 40/24 (as the detector does for faces from 24 px), by `image`.
+fn enlarged(path: &std::path::Path) -> wavegate::Plane<u8> {
+    let frame = read_grey(path, &Limits::default()).unwrap();
+    let (w, h) = frame.dims();
+    let (sw, sh) = ((w * 5).div_ceil(3) as u32, (h * 5).div_ceil(3) as u32);
+    let big = image::imageops::resize(
+        &wavegate::imageio::to_gray_image(&frame),
+        sw,
+        sh,
+        image::imageops::FilterType::Triangle,
+    );
+    wavegate::imageio::from_gray_image(&big)
+}
+
+/// rustface's faces in `frame` with our defaults (window 40 px, so no rescaling on either
+/// side), clamped to the frame as ours are.
+fn rustface_faces(frame: &wavegate::Plane<u8>) -> Vec<FaceBox> {
+    let o = DetectOptions::default();
+    let model = rustface::read_model(wavegate::face::DETECTOR_MODEL).unwrap();
+    let mut d = rustface::create_detector_with_model(model);
+    d.set_min_face_size(40);
+    d.set_pyramid_scale_factor(o.pyramid_scale);
+    d.set_slide_window_step(o.step, o.step);
+    d.set_score_thresh(o.score_threshold);
+    let (w, h) = frame.dims();
+    d.set_max_face_size(w.min(h) as u32);
+    let data = rustface::ImageData::new(frame.data(), w as u32, h as u32);
+    d.detect(&data)
+        .iter()
+        .map(|f| {
+            let b = f.bbox();
+            let (x0, y0) = (b.x().max(0), b.y().max(0));
+            let x1 = (b.x() + b.width() as i32).min(w as i32);
+            let y1 = (b.y() + b.height() as i32).min(h as i32);
+            FaceBox {
+                x: x0 as u32,
+                y: y0 as u32,
+                width: (x1 - x0) as u32,
+                height: (y1 - y0) as u32,
+                score: f.score() as f32,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn our_cascade_gives_rustfaces_boxes_and_scores() {
+    // Enlarged scenes (faces of 40-100 px) and the bundled Yale frames: our evaluator of the
+    // SeetaFace model against the rustface port, window 40 px on both sides.
+    let mut frames: Vec<PathBuf> = (1..=3)
+        .map(|k| scenes().join(format!("scene{k:02}.jpg")))
+        .collect();
+    let faces = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/faces/yale"
+    ));
+    frames.push(faces.join("subject02.normal.png"));
+    frames.push(faces.join("subject05.leftlight.png"));
+    let mut ours = FaceDetector::new(DetectOptions {
+        min_face: 40,
+        ..DetectOptions::default()
+    })
+    .unwrap();
+    let mut total = 0;
+    for path in &frames {
+        let frame = enlarged(path);
+        let mut mine = ours.detect(&frame).unwrap();
+        let theirs = rustface_faces(&frame);
+        assert_eq!(mine.len(), theirs.len(), "{path:?}: {mine:?} vs {theirs:?}");
+        for t in &theirs {
+            let k = mine.iter().position(|m| {
+                m.x.abs_diff(t.x) <= 1
+                    && m.y.abs_diff(t.y) <= 1
+                    && m.width.abs_diff(t.width) <= 1
+                    && m.height.abs_diff(t.height) <= 1
+                    && (m.score - t.score).abs() <= 1e-3 * t.score.abs().max(1.0)
+            });
+            let Some(k) = k else {
+                panic!("{path:?}: rustface's {t:?} not among ours {mine:?}");
+            };
+            mine.swap_remove(k);
+            total += 1;
+        }
+    }
+    assert!(total >= 15, "only {total} faces compared");
+}
