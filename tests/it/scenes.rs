@@ -237,3 +237,25 @@ fn our_cascade_gives_rustfaces_boxes_and_scores() {
     }
     assert!(total >= 15, "only {total} faces compared");
 }
+
+#[test]
+#[ignore = "the full Yale set (../shared/data/yalefaces, 164 frames)"]
+fn default_detection_finds_every_yale_face() {
+    let dir = crate::shared::shared_data("yalefaces");
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    frames.sort();
+    assert_eq!(frames.len(), 164, "Yale frames in {}", dir.display());
+    let mut detector = FaceDetector::new(DetectOptions::default()).unwrap();
+    let missed: Vec<&PathBuf> = frames
+        .iter()
+        .filter(|p| {
+            let frame = read_grey(p, &Limits::default()).unwrap();
+            detector.detect(&frame).unwrap().is_empty()
+        })
+        .collect();
+    assert!(missed.is_empty(), "no face found in {missed:?}");
+}

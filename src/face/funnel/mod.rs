@@ -3,12 +3,19 @@
 //! windows merged and then checked and re-boxed by SURF-MLP stages.
 //!
 //! It computes what the `rustface` port computes (same pyramid, windows, features, merging
-//! and box regression; a test compares boxes and scores with it) at a fraction of the
-//! cost: the LAB map is built with vectorised box sums and comparisons instead of three
-//! integral images, a window is rejected after its first ten lookups when it can be,
-//! the pyramid's resampling weights are computed once per level instead of per pixel, and
-//! the perceptrons' dot products run in eight partial sums (so scores differ from
-//! `rustface`'s sequential sums in the last bits).
+//! and box regression; `tests/it/scenes.rs` compares boxes and scores with it) at about a
+//! third of the cost: the LAB map is built with vectorised box sums and comparisons
+//! instead of three integral images, a row of windows is scored ten weak learners at a
+//! time (rejected windows drop out after each group), the resampling weights are computed
+//! once per row and column instead of per pixel, the merging compares a box only with the
+//! boxes within its reach, and the perceptrons' dot products run in eight partial sums (so
+//! scores differ from `rustface`'s sequential sums in the last bits).
+//!
+//! Where the time goes, on a 640×480 scene searched from 24 px (the frame enlarged to
+//! 1067×800, 11 levels, about 110,000 windows): the three LAB branches make about ten
+//! million table lookups, then about 4,800 windows are cropped, resampled to 40×40 and
+//! described for the SURF-MLP stages (3,600, 1,000 and 230 per stage). Each of the two
+//! halves is several times the 20 ms a frame should take; see `NOTES-detect.md`.
 
 mod lab;
 mod model;
