@@ -42,10 +42,10 @@ impl Default for DetectOptions {
     /// face filling a webcam at 50 cm); pyramid ratio 0.75, step 4, threshold 2.0.
     ///
     /// Measured (`wavegate bench detect`: thread CPU time, release build, a 2-core machine at
-    /// load 10): median 81 ms per 640×480 composed scene of `tests/data/scenes` (58 of 60
-    /// faces of 24-60 px found, no false alarm) against 218 ms for `rustface` on the same
-    /// frames in the same run, and 8.5 ms per 320×243 Yale frame (all 164 found; rustface
-    /// 24.5 ms). The cost grows with (40 / `min_face`)²: a caller that only needs near
+    /// load 11): median 72 ms per 640×480 composed scene of `tests/data/scenes` (58 of 60
+    /// faces of 24-60 px found, no false alarm) against 201 ms for `rustface` on the same
+    /// frames in the same run, and 8.3 ms per 320×243 Yale frame (all 164 found; rustface
+    /// 25 ms). The cost grows with (40 / `min_face`)²: a caller that only needs near
     /// faces raises `min_face` (80 px: 7 ms per scene).
     fn default() -> Self {
         DetectOptions {

@@ -179,12 +179,36 @@ impl LabScan {
             .zip(stage.thresholds.chunks_exact(LAB_GROUP));
         for ((offsets, tables), thresholds) in groups {
             let threshold = thresholds[LAB_GROUP - 1];
+            let tables: [&[f32]; LAB_GROUP] =
+                std::array::from_fn(|j| &tables[j * LAB_BINS..(j + 1) * LAB_BINS]);
             let mut kept = 0;
-            for i in 0..self.alive.len() {
+            // Four windows at a time: four independent chains of additions (each window's
+            // sum still in learner order), so that the adds' latency overlaps.
+            let n = self.alive.len();
+            let mut i = 0;
+            while i + 4 <= n {
+                let ks: [usize; 4] = std::array::from_fn(|l| self.alive[i + l]);
+                let ats: [usize; 4] = std::array::from_fn(|l| starts[ks[l]]);
+                let mut sc: [f32; 4] = std::array::from_fn(|l| self.scores[ks[l]]);
+                for (&o, table) in offsets.iter().zip(&tables) {
+                    for l in 0..4 {
+                        sc[l] += table[usize::from(codes[ats[l] + o])];
+                    }
+                }
+                for l in 0..4 {
+                    self.scores[ks[l]] = sc[l];
+                    if sc[l] >= threshold {
+                        self.alive[kept] = ks[l];
+                        kept += 1;
+                    }
+                }
+                i += 4;
+            }
+            for i in i..n {
                 let k = self.alive[i];
                 let at = starts[k];
                 let mut score = self.scores[k];
-                for (&o, table) in offsets.iter().zip(tables.chunks_exact(LAB_BINS)) {
+                for (&o, table) in offsets.iter().zip(&tables) {
                     score += table[usize::from(codes[at + o])];
                 }
                 self.scores[k] = score;
