@@ -62,38 +62,56 @@ def timed(fn, repeat, warmup, clock):
 
 
 def opencv_cases(img, log_sigma, canny_sigma):
-    """The OpenCV and PyWavelets calls, as name -> (description, function)."""
+    """The OpenCV and PyWavelets calls, as name -> (description, function).
+
+    Every OpenCV call writes into an output array allocated once here (`dst=`), as ours
+    write into reused buffers: a fresh NumPy array per call costs page faults (a 1.2 MB
+    plane is above malloc's mmap threshold), which made the "Sobel → f32 + magnitude" row
+    bimodal from image to image (0.3 ms or 1.4 ms) and timed the allocator, not OpenCV."""
     f32 = img.astype(np.float32)
     prewitt_x = np.array([[-1, 0, 1], [-1, 0, 1], [-1, 0, 1]], np.float32)
     roberts_x = np.array([[1, 0], [0, -1]], np.float32)
     roberts_y = np.array([[0, 1], [-1, 0]], np.float32)
+    shape = img.shape
+    i16 = [np.empty(shape, np.int16) for _ in range(2)]
+    f32s = [np.empty(shape, np.float32) for _ in range(3)]
+    u8 = np.empty(shape, np.uint8)
+    blurred_u8 = np.empty(shape, np.uint8)
 
     def sobel_dxdy():
-        return cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3), cv2.Sobel(img, cv2.CV_16S, 0, 1, ksize=3)
+        cv2.Sobel(img, cv2.CV_16S, 1, 0, dst=i16[0], ksize=3)
+        return cv2.Sobel(img, cv2.CV_16S, 0, 1, dst=i16[1], ksize=3)
 
     def sobel_mag16():
-        dx = cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3).astype(np.float32)
-        dy = cv2.Sobel(img, cv2.CV_16S, 0, 1, ksize=3).astype(np.float32)
-        return cv2.magnitude(dx, dy)
+        # The CV_16S gradients, converted to f32 in place of the astype temporaries.
+        cv2.Sobel(img, cv2.CV_16S, 1, 0, dst=i16[0], ksize=3)
+        cv2.Sobel(img, cv2.CV_16S, 0, 1, dst=i16[1], ksize=3)
+        np.copyto(f32s[0], i16[0], casting="unsafe")
+        np.copyto(f32s[1], i16[1], casting="unsafe")
+        return cv2.magnitude(f32s[0], f32s[1], magnitude=f32s[2])
 
     def sobel_mag():
-        dx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
-        dy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3)
-        return cv2.magnitude(dx, dy)
+        cv2.Sobel(img, cv2.CV_32F, 1, 0, dst=f32s[0], ksize=3)
+        cv2.Sobel(img, cv2.CV_32F, 0, 1, dst=f32s[1], ksize=3)
+        return cv2.magnitude(f32s[0], f32s[1], magnitude=f32s[2])
 
     def prewitt_mag():
-        dx = cv2.filter2D(img, cv2.CV_32F, prewitt_x)
-        dy = cv2.filter2D(img, cv2.CV_32F, prewitt_x.T)
-        return cv2.magnitude(dx, dy)
+        cv2.filter2D(img, cv2.CV_32F, prewitt_x, dst=f32s[0])
+        cv2.filter2D(img, cv2.CV_32F, prewitt_x.T, dst=f32s[1])
+        return cv2.magnitude(f32s[0], f32s[1], magnitude=f32s[2])
 
     def roberts_mag():
-        dx = cv2.filter2D(img, cv2.CV_32F, roberts_x)
-        dy = cv2.filter2D(img, cv2.CV_32F, roberts_y)
-        return cv2.magnitude(dx, dy)
+        cv2.filter2D(img, cv2.CV_32F, roberts_x, dst=f32s[0])
+        cv2.filter2D(img, cv2.CV_32F, roberts_y, dst=f32s[1])
+        return cv2.magnitude(f32s[0], f32s[1], magnitude=f32s[2])
 
     def log_response():
-        blurred = cv2.GaussianBlur(f32, (0, 0), log_sigma)
-        return cv2.Laplacian(blurred, cv2.CV_32F, ksize=1)
+        cv2.GaussianBlur(f32, (0, 0), log_sigma, dst=f32s[0])
+        return cv2.Laplacian(f32s[0], cv2.CV_32F, dst=f32s[1], ksize=1)
+
+    def canny_blur():
+        cv2.GaussianBlur(img, (0, 0), canny_sigma, dst=blurred_u8)
+        return cv2.Canny(blurred_u8, 50, 150, edges=u8, L2gradient=True)
 
     return {
         "cv-sobel-dxdy": ("OpenCV Sobel dx+dy (CV_16S)", sobel_dxdy),
@@ -101,11 +119,8 @@ def opencv_cases(img, log_sigma, canny_sigma):
         "cv-sobel-mag": ("OpenCV Sobel dx+dy (CV_32F) + magnitude", sobel_mag),
         "cv-prewitt-mag": ("OpenCV filter2D Prewitt dx+dy + magnitude", prewitt_mag),
         "cv-roberts-mag": ("OpenCV filter2D Roberts + magnitude", roberts_mag),
-        "cv-canny": ("OpenCV Canny 50/150 (no pre-blur)", lambda: cv2.Canny(img, 50, 150)),
-        "cv-canny-blur": (
-            f"OpenCV GaussianBlur σ={canny_sigma} + Canny 50/150 L2",
-            lambda: cv2.Canny(cv2.GaussianBlur(img, (0, 0), canny_sigma), 50, 150, L2gradient=True),
-        ),
+        "cv-canny": ("OpenCV Canny 50/150 (no pre-blur)", lambda: cv2.Canny(img, 50, 150, edges=u8)),
+        "cv-canny-blur": (f"OpenCV GaussianBlur σ={canny_sigma} + Canny 50/150 L2", canny_blur),
         "cv-log": (f"OpenCV GaussianBlur σ={log_sigma} + Laplacian (no zero-crossings)", log_response),
         "pywt-haar": ("PyWavelets dwt2 haar (f32, periodization)", lambda: pywt.dwt2(f32, "haar", mode="periodization")),
         "pywt-db2": ("PyWavelets dwt2 db2 (f32, periodization)", lambda: pywt.dwt2(f32, "db2", mode="periodization")),
@@ -211,7 +226,7 @@ def markdown(size, ours, peers):
 
 # The goal rows of issue 11, timed on several photographs (ours, peer).
 GOAL_PAIRS = [
-    ("wavelet", "cv-sobel-mag16"),
+    ("wavelet", "cv-sobel-mag"),
     ("wavelet-binary", "cv-canny"),
     ("canny", "cv-canny"),
     ("log", "cv-log"),

@@ -33,6 +33,7 @@ macro_rules! dispatch_avx2 {
 
 pub mod canny;
 pub mod gaussian;
+mod haar_fine;
 pub mod hysteresis;
 pub mod log;
 pub mod nms;

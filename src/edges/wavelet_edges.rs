@@ -40,6 +40,7 @@
 //! right of and below each pixel; deeper levels are centred on that same point.
 
 use crate::edges::EdgeMap;
+use crate::edges::haar_fine::{FineLevels, FineRows, PaddedImage, fine_plane};
 use crate::edges::hysteresis::{Thresholds, auto_thresholds, hysteresis_into};
 use crate::edges::nms::non_max_suppression_into;
 use crate::error::{Error, Result};
@@ -120,6 +121,8 @@ pub struct WaveletEdgeWorkspace {
     row_gy: Vec<f32>,
     row_p: Vec<f32>,
     integral: IntegralImage,
+    padded: PaddedImage,
+    fine_rows: FineRows,
 }
 
 impl Default for WaveletEdgeWorkspace {
@@ -140,6 +143,8 @@ impl WaveletEdgeWorkspace {
             row_gy: Vec::new(),
             row_p: Vec::new(),
             integral: IntegralImage::default(),
+            padded: PaddedImage::default(),
+            fine_rows: FineRows::default(),
         }
     }
 }
@@ -207,16 +212,16 @@ fn accumulate(first: bool, gx: &[f32], gy: &[f32], ox: &mut [f32], oy: &mut [f32
     let (gy, ox, oy, p) = (&gy[..n], &mut ox[..n], &mut oy[..n], &mut p[..n]);
     if first {
         for i in 0..n {
-            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
             ox[i] = gx[i];
             oy[i] = gy[i];
+            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
             p[i] = if e < E_FLOOR { 0.0 } else { e };
         }
     } else {
         for i in 0..n {
-            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
             ox[i] += gx[i];
             oy[i] += gy[i];
+            let e = (gx[i] * gx[i] + gy[i] * gy[i]) * E_SCALE;
             p[i] *= if e < E_FLOOR { 0.0 } else { e };
         }
     }
@@ -268,8 +273,32 @@ fn finish(levels: usize, p: &[f32], strength: &mut [f32], gx: &mut [f32], gy: &m
 }
 }
 
-/// Haar: every level from one integral image, row by row, everything fused.
+/// Haar: levels 1 and 2 from a 4×4 window of the padded image
+/// ([`crate::edges::haar_fine`]), deeper ones from the integral image.
 fn haar_fast(
+    input: &Plane<u8>,
+    options: &WaveletEdgeOptions,
+    ws: &mut WaveletEdgeWorkspace,
+    out: &mut EdgeMap,
+) {
+    let last = options.first_level + options.levels - 1;
+    if let Some(levels) = FineLevels::of(options.first_level, last) {
+        ws.padded.build(input);
+        fine_plane(
+            &ws.padded,
+            levels,
+            &mut ws.fine_rows,
+            &mut out.strength,
+            &mut out.gx,
+            &mut out.gy,
+        );
+        return;
+    }
+    haar_integral(input, options, ws, out);
+}
+
+/// Haar: every level from one integral image, row by row, everything fused.
+fn haar_integral(
     input: &Plane<u8>,
     options: &WaveletEdgeOptions,
     ws: &mut WaveletEdgeWorkspace,
@@ -569,6 +598,37 @@ mod tests {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn fine_levels_equal_the_integral_image_bit_for_bit() {
+        // Odd sizes and tiny ones (the mirror reaches across the whole image), levels 1, 2
+        // and 1-2, on pseudo-random pixels with every extreme value.
+        let mut seed = 99u32;
+        for (w, h) in [(37, 23), (64, 48), (1, 1), (2, 3), (5, 1), (17, 2)] {
+            let img = Plane::from_fn(w, h, |_, _| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                match seed >> 28 {
+                    0 => 0,
+                    1 => 255,
+                    _ => (seed >> 20) as u8,
+                }
+            });
+            for (levels, first_level) in [(1, 1), (2, 1), (1, 2)] {
+                let opts = WaveletEdgeOptions {
+                    wavelet: Wavelet::Haar,
+                    levels,
+                    first_level,
+                };
+                let fast = wavelet_edges(&img, &opts).unwrap();
+                let mut slow = EdgeMap::new(w, h);
+                let mut ws = WaveletEdgeWorkspace::new();
+                ws.row_gx.resize(w, 0.0);
+                ws.row_gy.resize(w, 0.0);
+                haar_integral(&img, &opts, &mut ws, &mut slow);
+                assert_eq!(fast, slow, "{w}x{h} L{levels}/{first_level}");
             }
         }
     }

@@ -169,6 +169,7 @@ pub fn coeff_len(n: usize, wavelet: Wavelet, boundary: Boundary) -> usize {
 pub(crate) mod edge_support {
     pub(crate) use super::atrous::{correlate_column, correlate_row, edge_filters};
     pub(crate) use super::haar_swt::IntegralImage;
+    pub(crate) use super::lifting::mirror;
 }
 
 #[cfg(test)]
