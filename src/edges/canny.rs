@@ -16,8 +16,8 @@
 
 use crate::edges::gaussian::{BlurScratch, GaussianKernel, Reach, blur_u8_into};
 use crate::edges::hysteresis::{HysteresisScratch, ThresholdChoice, Thresholds, hysteresis_with};
-use crate::edges::nms::non_max_suppression_into;
-use crate::edges::sobel::{GradientOptions, GradientScratch, sobel_into};
+use crate::edges::nms::{NmsRing, stream_sectors};
+use crate::edges::sobel::{GradientOptions, GradientScratch, map_row3, size_scratch, sobel_into};
 use crate::edges::{EdgeMap, Norm};
 use crate::error::Result;
 use crate::plane::Plane;
@@ -57,7 +57,7 @@ pub struct CannyScratch {
     blur: BlurScratch,
     blurred: Plane<u8>,
     gradient: GradientScratch,
-    map: EdgeMap,
+    ring: NmsRing,
     hysteresis: HysteresisScratch,
     thinned: Plane<f32>,
 }
@@ -68,7 +68,7 @@ impl Default for CannyScratch {
             blur: BlurScratch::default(),
             blurred: Plane::new(0, 0),
             gradient: GradientScratch::default(),
-            map: EdgeMap::new(0, 0),
+            ring: NmsRing::default(),
             hysteresis: HysteresisScratch::default(),
             thinned: Plane::new(0, 0),
         }
@@ -79,11 +79,6 @@ impl CannyScratch {
     /// The smoothed image of the last run.
     pub fn blurred(&self) -> &Plane<u8> {
         &self.blurred
-    }
-
-    /// The Sobel map of the smoothed image of the last run.
-    pub fn edge_map(&self) -> &EdgeMap {
-        &self.map
     }
 
     /// The thinned strength of the last [`Canny::detect_into`].
@@ -137,10 +132,27 @@ impl Canny {
         scratch: &mut CannyScratch,
         out: &mut Plane<u8>,
     ) -> Thresholds {
-        let mut map = std::mem::replace(&mut scratch.map, EdgeMap::new(0, 0));
-        self.edge_map_into(input, scratch, &mut map);
-        non_max_suppression_into(&map, &mut scratch.thinned);
-        scratch.map = map;
+        blur_u8_into(input, &self.kernel, &mut scratch.blur, &mut scratch.blurred);
+        // The Sobel map of the smoothed image is thinned three rows at a time: it never
+        // exists as whole planes (the thinned plane equals non_max_suppression of
+        // edge_map_into's map; a test checks it).
+        let (w, h) = input.dims();
+        let CannyScratch {
+            blurred,
+            gradient,
+            ring,
+            thinned,
+            ..
+        } = scratch;
+        size_scratch(gradient, w);
+        let norm = self.options.norm;
+        stream_sectors(
+            w,
+            h,
+            ring,
+            |y, s, gx, gy| map_row3::<2>(blurred, y, norm, gradient, s, gx, gy),
+            thinned,
+        );
         let thresholds = self.options.thresholds.resolve(&scratch.thinned);
         hysteresis_with(&scratch.thinned, thresholds, &mut scratch.hysteresis, out);
         thresholds
@@ -219,6 +231,28 @@ mod tests {
             );
         }
         assert_eq!(out.edges.get(12, 10), 0);
+    }
+
+    #[test]
+    fn streamed_thinning_equals_the_plane_pipeline() {
+        use crate::edges::nms::non_max_suppression;
+        let mut seed = 3u32;
+        for (w, h) in [(53, 41), (3, 3), (2, 8), (8, 2), (1, 1)] {
+            let img = Plane::from_fn(w, h, |x, y| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                let blob = 120.0 + 90.0 * ((x as f32 * 0.37).sin() * (y as f32 * 0.29).cos());
+                (blob + f32::from((seed >> 26) as u8)) as u8
+            });
+            for norm in [Norm::L1, Norm::L2] {
+                let options = CannyOptions {
+                    norm,
+                    ..CannyOptions::default()
+                };
+                let out = canny(&img, &options).unwrap();
+                let want = non_max_suppression(&canny_edge_map(&img, &options).unwrap());
+                assert_eq!(out.thinned, want, "{w}x{h} {norm:?}");
+            }
+        }
     }
 
     #[test]

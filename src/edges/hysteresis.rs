@@ -166,15 +166,31 @@ dispatch_avx2! {
     /// The counting pass of [`histogram_of_positive`].
     fn fill_histogram(data: &[f32], max: f32, histogram: &mut [u32; HISTOGRAM_BINS]) {
     let scale = HISTOGRAM_BINS as f32 / max;
+    let top = (HISTOGRAM_BINS - 1) as f32;
+    let mut bins = [0u32; BLOCK];
     for block in data.chunks(BLOCK) {
         let mut mask = mask_of(block, |v| v > 0.0 && v <= max);
+        if mask == 0 {
+            continue;
+        }
+        // The bins of the whole block at once (vectorised), of which the counted ones are
+        // read: for 0 < v <= max, 0 <= v · scale <= HISTOGRAM_BINS, and the min folds the
+        // maximum into the top bin (truncating after the min equals the min after
+        // truncating).
+        for (b, &v) in bins.iter_mut().zip(block) {
+            #[allow(clippy::manual_clamp)] // `max` first: it maps NaN to 0, `clamp` keeps it
+            let f = (v * scale).max(0.0).min(top);
+            // SAFETY: f is finite and in [0, HISTOGRAM_BINS - 1] (the max drops NaN, the
+            // min bounds it), so it is representable as a u32 after truncation, the only
+            // requirement; the result equals `as u32`. Unlike the saturating `as`, this
+            // converts a vector at once; the scalar conversion per counted sample was the
+            // hot spot of this pass (a quarter of the Canny detector's time).
+            *b = unsafe { f.to_int_unchecked::<u32>() };
+        }
         while mask != 0 {
-            let v = block[mask.trailing_zeros() as usize];
+            let k = mask.trailing_zeros() as usize;
             mask &= mask - 1;
-            // 0 < v <= max, so 0 <= v · scale <= HISTOGRAM_BINS; the min folds the maximum
-            // into the top bin.
-            let bin = ((v * scale) as usize).min(HISTOGRAM_BINS - 1);
-            histogram[bin] += 1;
+            histogram[bins[k] as usize] += 1;
         }
     }
 }

@@ -85,26 +85,39 @@ pub fn non_max_suppression_with(map: &EdgeMap, mode: NmsMode, out: &mut Plane<f3
     sectors(map, out);
 }
 
-dispatch_avx2! {
-    /// [`NmsMode::Sectors`] on a map of at least 3×3, `out` sized.
-    fn sectors(map: &EdgeMap, out: &mut Plane<f32>) {
-        let (w, h) = map.strength.dims();
-    // The frame is 0; every interior pixel is written below.
+/// [`NmsMode::Sectors`] on a map of at least 3×3, `out` sized.
+fn sectors(map: &EdgeMap, out: &mut Plane<f32>) {
+    let h = map.strength.height();
+    // The frame is 0; every interior row is written below.
     out.row_mut(0).fill(0.0);
     out.row_mut(h - 1).fill(0.0);
-    let s = map.strength.data();
-    let n = w - 2;
     for y in 1..h - 1 {
+        let s = &map.strength;
+        sector_row(
+            [s.row(y - 1), s.row(y), s.row(y + 1)],
+            map.gx.row(y),
+            map.gy.row(y),
+            out.row_mut(y),
+        );
+    }
+}
+
+dispatch_avx2! {
+    /// One interior row of [`NmsMode::Sectors`]: `strength` is the rows above, at and
+    /// below it, `gx`, `gy` its gradient, all `w >= 3` long; the first and last samples of
+    /// `out` are the frame (0).
+    fn sector_row(strength: [&[f32]; 3], gx: &[f32], gy: &[f32], out_row: &mut [f32]) {
+        let w = out_row.len();
+        let n = w - 2;
         // Every neighbour as a slice of the same length n, so that the loop has no bounds
         // checks and vectorises: all four sectors are compared, then one is selected (on
         // natural images the sector is unpredictable, so selects beat branches widely).
-        let row = |yy: usize, dx: usize| &s[yy * w + dx..yy * w + dx + n];
-        let (ul, u, ur) = (row(y - 1, 0), row(y - 1, 1), row(y - 1, 2));
-        let (l, c, r) = (row(y, 0), row(y, 1), row(y, 2));
-        let (dl, d, dr) = (row(y + 1, 0), row(y + 1, 1), row(y + 1, 2));
-        let gx = &map.gx.row(y)[1..=n];
-        let gy = &map.gy.row(y)[1..=n];
-        let out_row = out.row_mut(y);
+        let row = |r: usize, dx: usize| &strength[r][dx..dx + n];
+        let (ul, u, ur) = (row(0, 0), row(0, 1), row(0, 2));
+        let (l, c, r) = (row(1, 0), row(1, 1), row(1, 2));
+        let (dl, d, dr) = (row(2, 0), row(2, 1), row(2, 2));
+        let gx = &gx[1..=n];
+        let gy = &gy[1..=n];
         out_row[0] = 0.0;
         out_row[w - 1] = 0.0;
         let o = &mut out_row[1..=n];
@@ -132,6 +145,55 @@ dispatch_avx2! {
         }
     }
 }
+
+/// Three rows of an edge map in flight, for [`stream_sectors`].
+#[derive(Clone, Debug, Default)]
+pub(crate) struct NmsRing {
+    strength: [Vec<f32>; 3],
+    gx: [Vec<f32>; 3],
+    gy: [Vec<f32>; 3],
+}
+
+/// [`non_max_suppression_into`] of a `w × h` edge map that `produce(y, strength, gx, gy)`
+/// writes row by row (each slice `w` long), into `out` (resized). Each row is thinned as
+/// soon as the row below it exists, so only three rows of the map are ever kept (in L1)
+/// instead of three whole planes written and read back; the result is the same.
+pub(crate) fn stream_sectors(
+    w: usize,
+    h: usize,
+    ring: &mut NmsRing,
+    mut produce: impl FnMut(usize, &mut [f32], &mut [f32], &mut [f32]),
+    out: &mut Plane<f32>,
+) {
+    crate::edges::fit(out, w, h, 0.0);
+    if w < 3 || h < 3 {
+        out.data_mut().fill(0.0);
+        return;
+    }
+    for v in ring
+        .strength
+        .iter_mut()
+        .chain(&mut ring.gx)
+        .chain(&mut ring.gy)
+    {
+        v.resize(w, 0.0);
+    }
+    out.row_mut(0).fill(0.0);
+    out.row_mut(h - 1).fill(0.0);
+    for y in 0..h {
+        let k = y % 3;
+        produce(y, &mut ring.strength[k], &mut ring.gx[k], &mut ring.gy[k]);
+        if y >= 2 {
+            let (up, mid) = ((y - 2) % 3, (y - 1) % 3);
+            let s = &ring.strength;
+            sector_row(
+                [&s[up], &s[mid], &s[k]],
+                &ring.gx[mid],
+                &ring.gy[mid],
+                out.row_mut(y - 1),
+            );
+        }
+    }
 }
 
 /// [`NmsMode::Interpolated`] on a map of at least 3×3, `out` already zeroed and sized.

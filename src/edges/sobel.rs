@@ -121,7 +121,8 @@ fn gradient_row<const C: i16>(
     }
 }
 
-fn size_scratch(scratch: &mut GradientScratch, w: usize) {
+/// Sizes `scratch` for rows `w` wide.
+pub(crate) fn size_scratch(scratch: &mut GradientScratch, w: usize) {
     scratch.smooth.resize(w + 2, 0);
     scratch.diff.resize(w + 2, 0);
     scratch.gx.resize(w, 0);
@@ -171,28 +172,58 @@ pub(crate) fn edge_map3_into<const C: i16>(
     }
     size_scratch(scratch, w);
     for y in 0..h {
-        let (above, cur, below) = rows3(input, y);
-        let GradientScratch {
-            smooth,
-            diff,
-            gx,
-            gy,
-        } = scratch;
-        gradient_row::<C>(above, cur, below, smooth, diff, gx, gy);
-        components_to_f32(gx, gy, norm, out, y);
+        map_row3::<C>(
+            input,
+            y,
+            norm,
+            scratch,
+            out.strength.row_mut(y),
+            out.gx.row_mut(y),
+            out.gy.row_mut(y),
+        );
     }
 }
 
-/// Writes one row of integer components into the `f32` planes of `out`, with the strength.
+/// Row `y` of [`edge_map3_into`] (centre weight `C`) into row slices, for detectors that
+/// stream rows ([`crate::edges::nms::stream_sectors`]). `scratch` must be sized for the
+/// input's width (any earlier call on a plane this wide did it).
+#[inline]
+pub(crate) fn map_row3<const C: i16>(
+    input: &Plane<u8>,
+    y: usize,
+    norm: Norm,
+    scratch: &mut GradientScratch,
+    strength: &mut [f32],
+    gx_out: &mut [f32],
+    gy_out: &mut [f32],
+) {
+    let (above, cur, below) = rows3(input, y);
+    let GradientScratch {
+        smooth,
+        diff,
+        gx,
+        gy,
+    } = scratch;
+    gradient_row::<C>(above, cur, below, smooth, diff, gx, gy);
+    components_to_f32(gx, gy, norm, strength, gx_out, gy_out);
+}
+
+/// Writes one row of integer components into `f32` rows, with the strength.
 #[inline(always)]
-pub(crate) fn components_to_f32(gx: &[i16], gy: &[i16], norm: Norm, out: &mut EdgeMap, y: usize) {
-    for (o, &g) in out.gx.row_mut(y).iter_mut().zip(gx) {
+fn components_to_f32(
+    gx: &[i16],
+    gy: &[i16],
+    norm: Norm,
+    strength: &mut [f32],
+    gx_out: &mut [f32],
+    gy_out: &mut [f32],
+) {
+    for (o, &g) in gx_out.iter_mut().zip(gx) {
         *o = f32::from(g);
     }
-    for (o, &g) in out.gy.row_mut(y).iter_mut().zip(gy) {
+    for (o, &g) in gy_out.iter_mut().zip(gy) {
         *o = f32::from(g);
     }
-    let strength = out.strength.row_mut(y);
     match norm {
         Norm::L1 => {
             for ((o, &a), &b) in strength.iter_mut().zip(gx).zip(gy) {

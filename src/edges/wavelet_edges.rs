@@ -40,9 +40,9 @@
 //! right of and below each pixel; deeper levels are centred on that same point.
 
 use crate::edges::EdgeMap;
-use crate::edges::haar_fine::{FineLevels, FineRows, PaddedImage, fine_plane};
+use crate::edges::haar_fine::{FineLevels, FineRows, PaddedImage, fine_plane, fine_row};
 use crate::edges::hysteresis::{Thresholds, auto_thresholds, hysteresis_into};
-use crate::edges::nms::non_max_suppression_into;
+use crate::edges::nms::{NmsRing, non_max_suppression_into, stream_sectors};
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::wavelet::Wavelet;
@@ -394,6 +394,7 @@ fn separable(
 pub struct WaveletBinaryWorkspace {
     edges: WaveletEdgeWorkspace,
     map: EdgeMap,
+    ring: NmsRing,
     thinned: Plane<f32>,
 }
 
@@ -409,6 +410,7 @@ impl WaveletBinaryWorkspace {
         WaveletBinaryWorkspace {
             edges: WaveletEdgeWorkspace::new(),
             map: EdgeMap::new(0, 0),
+            ring: NmsRing::default(),
             thinned: Plane::new(0, 0),
         }
     }
@@ -457,8 +459,31 @@ pub fn wavelet_binary_into(
             expected: "finite, non-negative strengths",
         });
     }
-    wavelet_edges_into(input, options, &mut ws.edges, &mut ws.map)?;
-    non_max_suppression_into(&ws.map, &mut ws.thinned);
+    options.validate()?;
+    let last = options.first_level + options.levels - 1;
+    match FineLevels::of(options.first_level, last) {
+        Some(levels) if options.wavelet == Wavelet::Haar => {
+            // The fine Haar levels stream into the thinning three rows at a time: the map
+            // never exists as whole planes (same result; a test checks it).
+            let (w, h) = input.dims();
+            let WaveletEdgeWorkspace {
+                padded, fine_rows, ..
+            } = &mut ws.edges;
+            padded.build(input);
+            let padded = &*padded;
+            stream_sectors(
+                w,
+                h,
+                &mut ws.ring,
+                |y, s, gx, gy| fine_row(padded, levels, y, fine_rows, s, gx, gy),
+                &mut ws.thinned,
+            );
+        }
+        _ => {
+            wavelet_edges_into(input, options, &mut ws.edges, &mut ws.map)?;
+            non_max_suppression_into(&ws.map, &mut ws.thinned);
+        }
+    }
     let t = thresholds.unwrap_or_else(|| auto_thresholds(&ws.thinned));
     hysteresis_into(&ws.thinned, t, out);
     Ok(t)
@@ -676,6 +701,39 @@ mod tests {
             high: 1.0,
         };
         assert!(wavelet_binary(&img, &opts, Some(bad)).is_err());
+    }
+
+    #[test]
+    fn streamed_binary_map_equals_the_plane_pipeline() {
+        use crate::edges::hysteresis::hysteresis;
+        use crate::edges::nms::non_max_suppression;
+        let mut seed = 7u32;
+        for (w, h) in [(61, 47), (3, 3), (2, 9), (9, 2), (1, 1), (40, 4)] {
+            // Smooth blobs plus noise: ridges in every direction, ties on flat parts.
+            let img = Plane::from_fn(w, h, |x, y| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                let blob = 120.0 + 90.0 * ((x as f32 * 0.31).sin() * (y as f32 * 0.23).cos());
+                (blob + f32::from((seed >> 27) as u8)) as u8
+            });
+            for (levels, first_level) in [(2, 1), (1, 1), (1, 2), (3, 2)] {
+                let opts = WaveletEdgeOptions {
+                    wavelet: Wavelet::Haar,
+                    levels,
+                    first_level,
+                };
+                let mut ws = WaveletBinaryWorkspace::new();
+                let mut edges = Plane::new(0, 0);
+                let t = wavelet_binary_into(&img, &opts, None, &mut ws, &mut edges).unwrap();
+                let thin = non_max_suppression(&wavelet_edges(&img, &opts).unwrap());
+                assert_eq!(ws.thinned, thin, "{w}x{h} L{levels}/{first_level}");
+                assert_eq!(t, auto_thresholds(&thin));
+                assert_eq!(
+                    edges,
+                    hysteresis(&thin, t),
+                    "{w}x{h} L{levels}/{first_level}"
+                );
+            }
+        }
     }
 
     #[test]
