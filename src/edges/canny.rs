@@ -136,7 +136,7 @@ impl Canny {
         // The Sobel map of the smoothed image is thinned three rows at a time: it never
         // exists as whole planes (the thinned plane equals non_max_suppression of
         // edge_map_into's map; a test checks it).
-        let (w, h) = input.dims();
+        let w = input.width();
         let CannyScratch {
             blurred,
             gradient,
@@ -145,7 +145,23 @@ impl Canny {
             ..
         } = scratch;
         size_scratch(gradient, w);
-        let norm = self.options.norm;
+        thin_sobel(blurred, self.options.norm, gradient, ring, thinned);
+        let thresholds = self.options.thresholds.resolve(&scratch.thinned);
+        hysteresis_with(&scratch.thinned, thresholds, &mut scratch.hysteresis, out);
+        thresholds
+    }
+}
+
+dispatch_avx2! {
+    /// The thinned Sobel strength of `blurred` (`gradient` sized for its width), streamed.
+    fn thin_sobel(
+        blurred: &Plane<u8>,
+        norm: Norm,
+        gradient: &mut GradientScratch,
+        ring: &mut NmsRing,
+        thinned: &mut Plane<f32>,
+    ) {
+        let (w, h) = blurred.dims();
         stream_sectors(
             w,
             h,
@@ -153,9 +169,6 @@ impl Canny {
             |y, s, gx, gy| map_row3::<2>(blurred, y, norm, gradient, s, gx, gy),
             thinned,
         );
-        let thresholds = self.options.thresholds.resolve(&scratch.thinned);
-        hysteresis_with(&scratch.thinned, thresholds, &mut scratch.hysteresis, out);
-        thresholds
     }
 }
 

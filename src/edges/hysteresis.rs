@@ -337,10 +337,19 @@ pub fn hysteresis_with(
             }
         }
     }
-    for y in 0..h {
-        let row = &classes[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
-        for (o, &c) in out.row_mut(y).iter_mut().zip(row) {
-            *o = if c == EDGE { 255 } else { 0 };
+    write_edges(classes, out);
+}
+
+dispatch_avx2! {
+    /// The last pass of [`hysteresis_with`]: 255 where the padded class map says EDGE.
+    fn write_edges(classes: &[u8], out: &mut Plane<u8>) {
+        let (w, h) = out.dims();
+        let pw = w + 2;
+        for y in 0..h {
+            let row = &classes[(y + 1) * pw + 1..(y + 1) * pw + 1 + w];
+            for (o, &c) in out.row_mut(y).iter_mut().zip(row) {
+                *o = if c == EDGE { 255 } else { 0 };
+            }
         }
     }
 }

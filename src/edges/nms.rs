@@ -157,7 +157,9 @@ pub(crate) struct NmsRing {
 /// [`non_max_suppression_into`] of a `w × h` edge map that `produce(y, strength, gx, gy)`
 /// writes row by row (each slice `w` long), into `out` (resized). Each row is thinned as
 /// soon as the row below it exists, so only three rows of the map are ever kept (in L1)
-/// instead of three whole planes written and read back; the result is the same.
+/// instead of three whole planes written and read back; the result is the same. Inlined, so
+/// that `produce` is compiled into its caller (an AVX2 copy, say).
+#[inline(always)]
 pub(crate) fn stream_sectors(
     w: usize,
     h: usize,

@@ -186,8 +186,8 @@ pub(crate) fn edge_map3_into<const C: i16>(
 
 /// Row `y` of [`edge_map3_into`] (centre weight `C`) into row slices, for detectors that
 /// stream rows ([`crate::edges::nms::stream_sectors`]). `scratch` must be sized for the
-/// input's width (any earlier call on a plane this wide did it).
-#[inline]
+/// input's width ([`size_scratch`]).
+#[inline(always)]
 pub(crate) fn map_row3<const C: i16>(
     input: &Plane<u8>,
     y: usize,
