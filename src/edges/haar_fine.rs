@@ -1,14 +1,15 @@
 //! The wavelet edge detector's fast path for the Haar levels 1 and 2: their undecimated
-//! details read directly from a 4×4 window of the mirror-padded image in integers, fused
-//! with the scale combination, one output row at a time.
+//! details computed in integers from a 4×4 window of the mirror-padded image, fused with the
+//! scale combination, one output row at a time.
 //!
 //! At level `j` (`h = 2^(j-1)`) the Haar details are box differences over `2h` rows and
 //! columns (see [`crate::wavelet::haar_swt`]): at level 1 the 2×2 differences, at level 2
 //! the differences of two adjacent 2×4 boxes. For `h <= 2` every box lies in the window of
-//! rows `y-1 ..= y+2` and columns `x-1 ..= x+2`, so sixteen byte reads per pixel give the
-//! exact integer numerators the integral image gives, with no table to build or read back;
-//! the `f32` combination that follows is the detector's own (the same operations in the same
-//! order), so this path equals the integral-image one bit for bit (a test checks it).
+//! rows `y-1 ..= y+2` and columns `x-1 ..= x+2`: four column sums per row of the window
+//! ([`FineRows`]) give the exact integer numerators the integral image gives, with no table
+//! to build or read back, and the `f32` combination is the detector's own with its
+//! power-of-two factors gathered (see [`fine_row`]), so this path equals the integral-image
+//! one bit for bit (a test checks it).
 
 use crate::plane::Plane;
 use crate::wavelet::edge_support::mirror;
