@@ -10,16 +10,16 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use wavegate::eval::biometric::faces::{
-    Described, Descriptions, FaceReport, Layout, Protocol, RawPixelOptions, describe_all, evaluate,
-    raw_pixels, scan,
+    Described, Descriptions, FaceReport, Layout, Protocol, RawPixelOptions, describe_all,
+    describe_all_augmented, evaluate, raw_pixels, scan,
 };
 use wavegate::eval::biometric::write_det_png;
 use wavegate::face::{
-    Acquisition, FacePipeline, LineEdgeMap, PipelineOptions, features, line_edge_map,
-    line_similarity,
+    Acquisition, AugmentOptions, FacePipeline, FeatureOptions, LineEdgeMap, NormalisedFace,
+    PipelineOptions, enrolment_features, feature_layout, features, line_edge_map, line_similarity,
 };
 use wavegate::imageio::Limits;
-use wavegate::subspace::{Projection, SubspaceOptions, Whitening};
+use wavegate::subspace::{ChannelSpec, Projection, SubspaceOptions, Whitening};
 
 /// Which matcher compares probes with the gallery.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -166,7 +166,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         (Layout::Dirs, AcquisitionArg::Cropped) => Acquisition::Cropped,
     };
     let raw = parse_size(&args.raw_size)?;
-    let options = SubspaceOptions {
+    let mut options = SubspaceOptions {
         projection: match args.projection {
             ProjectionArg::Pca => Projection::Pca,
             ProjectionArg::PcaLda => Projection::PcaLda,
@@ -191,11 +191,33 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     describe_all(&images, &limits, |p| Ok(raw_pixels(p, &raw)), &mut tick)?
                 }
                 FeaturesArg::Face => {
-                    let mut pipeline = FacePipeline::new(PipelineOptions::default())?;
-                    describe_all(
+                    let pipeline_options = PipelineOptions::default();
+                    // one projection per feature channel, as the gallery fits it
+                    options.channels = feature_layout(
+                        pipeline_options.crop.width,
+                        pipeline_options.crop.height,
+                        &FeatureOptions::default(),
+                    )
+                    .channels()
+                    .into_iter()
+                    .map(|c| ChannelSpec {
+                        len: c.len,
+                        weight: c.weight,
+                    })
+                    .collect();
+                    let mut pipeline = FacePipeline::new(pipeline_options)?;
+                    // enrolled images also give their mirrored and shifted copies
+                    describe_all_augmented(
                         &images,
                         &limits,
-                        |p| Ok(pipeline.normalise(p, acquisition)?.map(|f| features(&f))),
+                        |p| pipeline.normalise(p, acquisition),
+                        features,
+                        |f: &NormalisedFace| {
+                            enrolment_features(f, &AugmentOptions::default())
+                                .into_iter()
+                                .skip(1)
+                                .collect()
+                        },
                         &mut tick,
                     )?
                 }

@@ -1,14 +1,22 @@
 //! The feature vector of a normalised face, the input of the PCA/LDA subspace model:
 //! weighted blocks of histograms of edge orientation per cell from the wavelet edge map of
 //! the Tan-Triggs crop (HOG-like: soft binning in angle and space, overlapping 2×2-cell
-//! blocks, L2-Hys normalisation), at one or two cell sizes, and optionally the smoothed
-//! crop pixels.
+//! blocks, L2-Hys normalisation), at one or two cell sizes, uniform LBP histograms, and
+//! optionally the smoothed crop pixels. [`feature_layout`] says where each channel lies in
+//! the vector, so that the subspace model can fit one projection per channel.
 
 use crate::edges::wavelet_edges::{WaveletEdgeOptions, wavelet_edges};
 use crate::face::NormalisedFace;
+use crate::face::augment::{AugmentOptions, augmented_crops};
 use crate::face::illumination::{blur_into, gaussian_taps};
 use crate::face::lines::crop_to_u8;
 use crate::plane::Plane;
+
+/// Version of the feature vector [`features`] computes. Raised whenever the vector changes
+/// (what it holds, its order or its defaults), so that a model fitted on older features is
+/// refused instead of scored wrongly. 1: edge-orientation histograms only (first round);
+/// 2: edge-orientation and LBP channels, fitted one projection per channel.
+pub const FEATURE_VERSION: u32 = 2;
 
 /// Which descriptors make up the feature vector, and their weights.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,11 +46,16 @@ pub struct FeatureOptions {
 }
 
 impl Default for FeatureOptions {
-    /// Orientation histograms only, at two scales (6 and 12 px cells, 9 bins, square
-    /// root of the normalised values): 4608 values for the default 64×80 crop. Measured
-    /// with a PCA(40)+LDA and cosine on AT&T 5/5, rank-1: pixels 72.5%, smoothed pixels
-    /// 84.5%, 8 px histograms 96.5%, 6+12 px 99.0%; adding pixels to the histograms lowers
-    /// it (84.5-95%). The square root lowers the EER on AT&T 5/5 from 1.04% to 1.0%.
+    /// Orientation histograms at two scales (6 and 12 px cells, 9 bins, square root of the
+    /// normalised values): 4608 values for the default 64×80 crop, then uniform LBP(8,1)
+    /// histograms in 8 px cells (80 cells × 59 = 4720 values), the two channels weighted
+    /// equally. First round, with a PCA(40)+LDA and cosine on AT&T 5/5, rank-1: pixels
+    /// 72.5%, smoothed pixels 84.5%, 8 px histograms 96.5%, 6+12 px 99.0%; the square root
+    /// lowers the EER from 1.04% to 1.0%. This round (issue 11), on a tuning split of AT&T
+    /// images 1-5 only (enrol 1-3, probe 4-5), one PCA/LDA per channel with the cosines
+    /// averaged: orientation alone rank-1 95.0% / EER 1.22%, LBP alone 96.25% / 1.04%,
+    /// both 96.25% / 0.10%; adding smoothed pixels as a third channel gave nothing (EER
+    /// 0.21%, open set lower).
     fn default() -> Self {
         FeatureOptions {
             pixel_weight: 0.0,
@@ -52,7 +65,7 @@ impl Default for FeatureOptions {
             coarse_cell: 12,
             bins: 9,
             power: 0.5,
-            lbp_weight: 0.0,
+            lbp_weight: 1.0,
             lbp_cell: 8,
             // One level: on AT&T open set 87% at FPIR 1% against 84% with two levels.
             edges: WaveletEdgeOptions {
@@ -61,6 +74,110 @@ impl Default for FeatureOptions {
             },
         }
     }
+}
+
+/// Where the channels of a feature vector lie, in vector order: lengths (0 = channel
+/// absent) and the weights [`FeatureOptions`] gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureLayout {
+    /// Smoothed pixels (first).
+    pub pixels: usize,
+    /// Edge-orientation histograms, fine then coarse cells (second).
+    pub orientation: usize,
+    /// LBP histograms (third).
+    pub lbp: usize,
+    /// The weights of the three, in the same order.
+    pub weights: [f32; 3],
+}
+
+impl FeatureLayout {
+    /// The present channels as (length, weight), in vector order.
+    pub fn channels(&self) -> Vec<FeatureChannel> {
+        [self.pixels, self.orientation, self.lbp]
+            .into_iter()
+            .zip(self.weights)
+            .filter(|&(len, _)| len > 0)
+            .map(|(len, weight)| FeatureChannel { len, weight })
+            .collect()
+    }
+
+    /// Total length of the vector.
+    pub fn len(&self) -> usize {
+        self.pixels + self.orientation + self.lbp
+    }
+
+    /// True when no channel is present.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// One channel of a [`FeatureLayout`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureChannel {
+    /// Number of consecutive values.
+    pub len: usize,
+    /// The channel's weight.
+    pub weight: f32,
+}
+
+fn orientation_len(w: usize, h: usize, cell: usize, bins: usize) -> usize {
+    let cell = cell.max(2);
+    let (cw, ch) = (w / cell, h / cell);
+    if cw < 2 || ch < 2 {
+        return 0;
+    }
+    (cw - 1) * (ch - 1) * 4 * bins.max(2)
+}
+
+/// The layout of [`features_with`]`(face, options)` for a `width × height` crop.
+pub fn feature_layout(width: usize, height: usize, options: &FeatureOptions) -> FeatureLayout {
+    let pixels = if options.pixel_weight > 0.0 {
+        width * height
+    } else {
+        0
+    };
+    let orientation = if options.orientation_weight > 0.0 {
+        orientation_len(width, height, options.cell, options.bins)
+            + if options.coarse_cell > 0 {
+                orientation_len(width, height, options.coarse_cell, options.bins)
+            } else {
+                0
+            }
+    } else {
+        0
+    };
+    let lbp = if options.lbp_weight > 0.0 {
+        let cell = options.lbp_cell.max(2);
+        (width / cell) * (height / cell) * 59
+    } else {
+        0
+    };
+    FeatureLayout {
+        pixels,
+        orientation,
+        lbp,
+        weights: [
+            options.pixel_weight,
+            options.orientation_weight,
+            options.lbp_weight,
+        ],
+    }
+}
+
+/// The feature vectors an enrolled face contributes: its own ([`features`]) first, then one
+/// per copy of [`augmented_crops`] with `augment`.
+pub fn enrolment_features(face: &NormalisedFace, augment: &AugmentOptions) -> Vec<Vec<f32>> {
+    let mut out = vec![features(face)];
+    for crop in augmented_crops(&face.crop, augment) {
+        let copy = NormalisedFace {
+            face: face.face,
+            crop,
+            faces_found: face.faces_found,
+        };
+        out.push(features(&copy));
+    }
+    out
 }
 
 /// The feature vector with the default options (fixed length for a given crop size).
@@ -307,8 +424,41 @@ mod tests {
         })));
         let b = features(&face(Plane::filled(64, 80, 0.0)));
         assert_eq!(a.len(), b.len());
-        // 6 px cells: 10×13 cells, 9×12 blocks; 12 px: 5×6 cells, 4×5 blocks; 36 per block.
-        assert_eq!(a.len(), (9 * 12 + 4 * 5) * 4 * o.bins);
+        // 6 px cells: 10×13 cells, 9×12 blocks; 12 px: 5×6 cells, 4×5 blocks; 36 per block;
+        // then LBP in 8 px cells: 8×10 cells of 59 bins.
+        assert_eq!(a.len(), (9 * 12 + 4 * 5) * 4 * o.bins + 8 * 10 * 59);
+        let layout = feature_layout(64, 80, &o);
+        assert_eq!(layout.len(), a.len());
+        assert_eq!(
+            layout.channels(),
+            vec![
+                FeatureChannel {
+                    len: (9 * 12 + 4 * 5) * 4 * o.bins,
+                    weight: 1.0
+                },
+                FeatureChannel {
+                    len: 8 * 10 * 59,
+                    weight: 1.0
+                }
+            ]
+        );
+        // every other combination: the layout is the length features_with gives
+        for (pw, ow, lw, coarse) in [
+            (1.0, 0.0, 0.0, 0),
+            (1.0, 1.0, 0.0, 0),
+            (0.0, 1.0, 1.0, 0),
+            (0.5, 1.0, 2.0, 12),
+        ] {
+            let o = FeatureOptions {
+                pixel_weight: pw,
+                orientation_weight: ow,
+                lbp_weight: lw,
+                coarse_cell: coarse,
+                ..FeatureOptions::default()
+            };
+            let v = features_with(&face(Plane::filled(64, 80, 1.0)), &o);
+            assert_eq!(feature_layout(64, 80, &o).len(), v.len(), "{o:?}");
+        }
         assert!(a.iter().chain(&b).all(|v| v.is_finite()));
     }
 

@@ -14,6 +14,7 @@
 //! ```
 
 pub mod align;
+pub mod augment;
 pub mod detect;
 pub mod eyes;
 pub mod feature;
@@ -24,8 +25,12 @@ pub mod profiles;
 mod resample;
 
 pub use align::{CropGeometry, EyePair, Point};
+pub use augment::{AugmentOptions, Mirror, augmented_crops};
 pub use detect::{DetectOptions, FaceDetector};
-pub use feature::{FeatureOptions, features, features_with};
+pub use feature::{
+    FEATURE_VERSION, FeatureChannel, FeatureLayout, FeatureOptions, enrolment_features,
+    feature_layout, features, features_with,
+};
 pub use hausdorff::{LineHausdorffOptions, line_similarity, line_similarity_with};
 pub use illumination::TanTriggsOptions;
 pub use lines::{LineEdgeMap, LineOptions, Segment, line_edge_map, line_edge_map_with};

@@ -67,12 +67,35 @@ pub(super) struct CrossValidatedScores {
     pub folds: usize,
 }
 
+/// The training samples `train` with their extra copies, and their people.
+fn training_set(
+    features: &[Vec<f32>],
+    extra: &[Vec<Vec<f32>>],
+    people: &[usize],
+    train: &[usize],
+) -> (Vec<Vec<f32>>, Vec<usize>) {
+    let mut x = Vec::with_capacity(train.len());
+    let mut y = Vec::with_capacity(train.len());
+    for &s in train {
+        x.push(features[s].clone());
+        y.push(people[s]);
+        for e in extra.get(s).into_iter().flatten() {
+            x.push(e.clone());
+            y.push(people[s]);
+        }
+    }
+    (x, y)
+}
+
 /// Computes [`CrossValidatedScores`].
 ///
 /// `features[s]` belongs to person `people[s]`, an index into `ids`. Samples of one person
-/// are taken in the order given.
+/// are taken in the order given. `extra[s]` (if there) holds extra copies of sample `s`
+/// (mirrored, shifted) that join it in the fit whenever it is trained on; they are
+/// neither templates nor probes.
 pub(super) fn cross_validated_scores(
     features: &[Vec<f32>],
+    extra: &[Vec<Vec<f32>>],
     people: &[usize],
     ids: &[StaffId],
     options: &SubspaceOptions,
@@ -97,14 +120,13 @@ pub(super) fn cross_validated_scores(
         if train.len() < 2 || test.is_empty() {
             continue;
         }
-        let train_x: Vec<Vec<f32>> = train.iter().map(|&s| features[s].clone()).collect();
-        let train_y: Vec<usize> = train.iter().map(|&s| people[s]).collect();
+        let (train_x, train_y) = training_set(features, extra, people, &train);
         let model = SubspaceModel::fit(&train_x, &train_y, options)?;
         let mut templates = Vec::with_capacity(train.len());
-        for (&s, x) in train.iter().zip(&train_x) {
+        for &s in &train {
             templates.push(Template {
                 staff_id: ids[people[s]].clone(),
-                vector: model.project(x)?,
+                vector: model.project(&features[s])?,
             });
         }
         let index = MatcherIndex::build(templates)?;
@@ -138,14 +160,13 @@ pub(super) fn cross_validated_scores(
         if train.len() < 2 || test.is_empty() || kp < 2 {
             continue;
         }
-        let train_x: Vec<Vec<f32>> = train.iter().map(|&s| features[s].clone()).collect();
-        let train_y: Vec<usize> = train.iter().map(|&s| people[s]).collect();
+        let (train_x, train_y) = training_set(features, extra, people, &train);
         let model = SubspaceModel::fit(&train_x, &train_y, options)?;
         let mut templates = Vec::with_capacity(train.len());
-        for (&s, x) in train.iter().zip(&train_x) {
+        for &s in &train {
             templates.push(Template {
                 staff_id: ids[people[s]].clone(),
-                vector: model.project(x)?,
+                vector: model.project(&features[s])?,
             });
         }
         let index = MatcherIndex::build(templates)?;

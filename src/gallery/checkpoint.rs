@@ -29,7 +29,7 @@ use serde::{Serialize, Serializer};
 
 use crate::SCHEMA_VERSION;
 use crate::error::{Error, Result};
-use crate::face::{FaceBox, FacePipeline, PipelineOptions, features};
+use crate::face::{FEATURE_VERSION, FaceBox, FacePipeline, PipelineOptions, features};
 use crate::gallery::audit::{self, AUDIT_FILE, AuditRecord};
 use crate::gallery::clock::now_rfc3339;
 use crate::gallery::integrity::sha256_hex;
@@ -335,6 +335,7 @@ impl Checkpoint {
         let Some(model) = self.gallery.model() else {
             return Ok(Some((face.face, face.faces_found)));
         };
+        check_feature_version(self.gallery.root(), self.gallery.manifest().model.as_ref())?;
         let f = features(&face);
         if f.len() != model.input_dim() {
             return Err(Error::Corrupt {
@@ -524,4 +525,48 @@ fn probe_sha256(probe: &Probe<'_>) -> String {
     probe
         .sha256
         .map_or_else(|| pixel_sha256(probe.image), str::to_string)
+}
+
+/// Refuses a model fitted on other face features than this build computes
+/// ([`FEATURE_VERSION`]): its scores would be meaningless.
+fn check_feature_version(
+    root: &std::path::Path,
+    model: Option<&crate::gallery::ModelInfo>,
+) -> Result<()> {
+    let fitted_on = model.map_or(FEATURE_VERSION, |m| m.feature_version);
+    if fitted_on == FEATURE_VERSION {
+        return Ok(());
+    }
+    Err(Error::Corrupt {
+        path: root.to_path_buf(),
+        reason: format!(
+            "the gallery's model was fitted on face features version {fitted_on}, this build \
+             computes version {FEATURE_VERSION}; run `wavegate gallery refit` to refit it on \
+             the stored crops"
+        ),
+    })
+}
+
+#[cfg(test)]
+mod feature_version_tests {
+    use super::*;
+
+    #[test]
+    fn a_model_on_other_features_is_refused_with_the_way_out() {
+        let json = br#"{"projection":"pca-lda","whitening":"none","regularisation":0.1,
+            "input_dim":4608,"output_dim":19,"samples":100,"classes":20}"#;
+        // a first-round manifest does not record the version: it reads as 1
+        let old: crate::gallery::ModelInfo = serde_json::from_slice(json).unwrap();
+        assert_eq!(old.feature_version, 1);
+        let e = check_feature_version(std::path::Path::new("g"), Some(&old)).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, Error::Corrupt { .. }), "{e:?}");
+        assert!(msg.contains("version 1") && msg.contains("refit"), "{msg}");
+        let new = crate::gallery::ModelInfo {
+            feature_version: FEATURE_VERSION,
+            ..old
+        };
+        assert!(check_feature_version(std::path::Path::new("g"), Some(&new)).is_ok());
+        assert!(check_feature_version(std::path::Path::new("g"), None).is_ok());
+    }
 }

@@ -14,7 +14,10 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::face::{FacePipeline, NormalisedFace, features};
+use crate::face::{
+    AugmentOptions, FEATURE_VERSION, FacePipeline, FeatureOptions, NormalisedFace,
+    enrolment_features, feature_layout,
+};
 use crate::gallery::calibrate::{self, DEFAULT_TARGET_FMR};
 use crate::gallery::checkpoint::Probe;
 use crate::gallery::clock::now_rfc3339;
@@ -29,7 +32,7 @@ use crate::gallery::{CropSize, Gallery};
 use crate::imageio::{Limits, decode_grey};
 use crate::matcher::StaffId;
 use crate::plane::Plane;
-use crate::subspace::{Projection, SubspaceModel, SubspaceOptions, Whitening};
+use crate::subspace::{ChannelSpec, Projection, SubspaceModel, SubspaceOptions, Whitening};
 
 /// Settings of a gallery change.
 #[derive(Clone, Debug)]
@@ -505,14 +508,34 @@ impl Built {
 fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -> Result<Built> {
     let mut ids = Vec::with_capacity(working.len());
     let mut samples = Vec::new();
+    let mut extra = Vec::new();
     let mut people = Vec::new();
+    let mut crop_dims = None;
     for (p, (id, (_, crops))) in working.iter().enumerate() {
         ids.push(StaffId::new(id.as_str())?);
         for c in crops {
-            samples.push(features(&c.to_normalised_face()));
+            let face = c.to_normalised_face();
+            crop_dims.get_or_insert(face.crop.dims());
+            let mut all = enrolment_features(&face, &AugmentOptions::default()).into_iter();
+            // enrolment_features always gives the face's own vector first
+            samples.push(all.next().unwrap_or_default());
+            extra.push(all.collect::<Vec<_>>());
             people.push(p);
         }
     }
+    // One projection per feature channel (orientation, LBP), cosines averaged.
+    let mut subspace = subspace.clone();
+    if let Some((w, h)) = crop_dims {
+        subspace.channels = feature_layout(w, h, &FeatureOptions::default())
+            .channels()
+            .into_iter()
+            .map(|c| ChannelSpec {
+                len: c.len,
+                weight: c.weight,
+            })
+            .collect();
+    }
+    let subspace = &subspace;
     if samples.len() == 1 {
         return Err(Error::TooFew {
             what: "enrolled images in the gallery (for the model)",
@@ -525,7 +548,17 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
         let t = calibrate::choose_threshold(&Default::default(), header.target_fmr);
         (None, Vec::new(), 0, None, t)
     } else {
-        let model = SubspaceModel::fit(&samples, &people, subspace)?;
+        // The model is fitted on the mirrored and shifted copies too; the templates are
+        // the enrolled images only (one per image, as the manifest lists them).
+        let mut fit_x = Vec::with_capacity(samples.len() * 6);
+        let mut fit_y = Vec::with_capacity(samples.len() * 6);
+        for ((x, e), &p) in samples.iter().zip(&extra).zip(&people) {
+            for v in std::iter::once(x).chain(e) {
+                fit_x.push(v.clone());
+                fit_y.push(p);
+            }
+        }
+        let model = SubspaceModel::fit(&fit_x, &fit_y, subspace)?;
         let mut templates = Vec::with_capacity(samples.len());
         for (x, &p) in samples.iter().zip(&people) {
             templates.push(StoredTemplate {
@@ -533,7 +566,7 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
                 vector: model.project(x)?,
             });
         }
-        let scores = calibrate::cross_validated_scores(&samples, &people, &ids, subspace)?;
+        let scores = calibrate::cross_validated_scores(&samples, &extra, &people, &ids, subspace)?;
         let thresholds = calibrate::choose_threshold(&scores, header.target_fmr);
         let info = ModelInfo {
             projection: match model.projection() {
@@ -547,6 +580,7 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
             regularisation: subspace.regularisation,
             input_dim: model.input_dim(),
             output_dim: model.output_dim(),
+            feature_version: FEATURE_VERSION,
             samples: samples.len(),
             classes: ids.len(),
         };

@@ -60,10 +60,20 @@ pub struct ModelInfo {
     pub input_dim: usize,
     /// Template length the model gives.
     pub output_dim: usize,
+    /// Version of the face features the model was fitted on
+    /// ([`crate::face::FEATURE_VERSION`]); a manifest written before it was recorded reads
+    /// as 1. A model on other features than this build computes is refused when scoring.
+    #[serde(default = "legacy_feature_version")]
+    pub feature_version: u32,
     /// Number of enrolled images it was fitted on.
     pub samples: usize,
     /// Number of people it was fitted on.
     pub classes: usize,
+}
+
+/// The feature version of manifests that do not record one (the first round's features).
+fn legacy_feature_version() -> u32 {
+    1
 }
 
 /// One enrolled image.

@@ -6,13 +6,19 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::{Fallback, Projection, SubspaceModel, Whitening};
+use super::{Channel, Fallback, Projection, SubspaceModel, Whitening};
 use crate::error::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"wgsubsp\0";
-const VERSION: u32 = 1;
+/// Version 2 added the channels (a u64 count after the dimensions, then per channel u64
+/// input length, u64 output length, f32 weight); version 1 (one channel) is still read.
+const VERSION: u32 = 2;
 /// magic, version, 4 flag bytes, two u64 dimensions.
 const HEADER: usize = 8 + 4 + 4 + 8 + 8;
+/// Bytes of one channel record in version 2.
+const CHANNEL_BYTES: usize = 8 + 8 + 4;
+/// Most channels accepted.
+const MAX_CHANNELS: usize = 64;
 const TRAILER: usize = 32;
 /// Largest number of stored `f32` values accepted (256 MiB of matrix).
 const MAX_VALUES: usize = 1 << 26;
@@ -35,6 +41,7 @@ pub(super) struct ModelRepr {
     output_dim: usize,
     mean: Vec<f32>,
     matrix: Vec<f32>,
+    channels: Vec<Channel>,
 }
 
 impl From<SubspaceModel> for ModelRepr {
@@ -48,6 +55,7 @@ impl From<SubspaceModel> for ModelRepr {
             output_dim: m.output_dim,
             mean: m.mean,
             matrix: m.matrix,
+            channels: m.channels,
         }
     }
 }
@@ -69,6 +77,7 @@ impl TryFrom<ModelRepr> for SubspaceModel {
             output_dim: r.output_dim,
             mean: r.mean,
             matrix: r.matrix,
+            channels: r.channels,
         };
         validate(&m)?;
         Ok(m)
@@ -82,9 +91,33 @@ fn validate(m: &SubspaceModel) -> Result<()> {
             m.input_dim, m.output_dim
         )));
     }
+    if m.channels.is_empty() || m.channels.len() > MAX_CHANNELS {
+        return Err(corrupt(format!(
+            "subspace model has {} channels, expected 1 to {MAX_CHANNELS}",
+            m.channels.len()
+        )));
+    }
+    let ins: usize = m.channels.iter().map(|c| c.input_len).sum();
+    let outs: usize = m.channels.iter().map(|c| c.output_len).sum();
+    if ins != m.input_dim
+        || outs != m.output_dim
+        || m.channels.iter().any(|c| {
+            c.input_len == 0 || c.output_len == 0 || !(c.weight.is_finite() && c.weight > 0.0)
+        })
+    {
+        return Err(corrupt(format!(
+            "subspace model channels do not add up to {} × {} or have an empty side or a weight that is not > 0",
+            m.input_dim, m.output_dim
+        )));
+    }
     let values = m
-        .input_dim
-        .checked_mul(m.output_dim)
+        .channels
+        .iter()
+        .try_fold(0usize, |acc, c| {
+            c.input_len
+                .checked_mul(c.output_len)
+                .and_then(|v| v.checked_add(acc))
+        })
         .filter(|&v| v <= MAX_VALUES)
         .ok_or_else(|| {
             corrupt(format!(
@@ -129,6 +162,12 @@ pub(super) fn encode(m: &SubspaceModel) -> Vec<u8> {
     b.push(0);
     b.extend_from_slice(&(m.input_dim as u64).to_le_bytes());
     b.extend_from_slice(&(m.output_dim as u64).to_le_bytes());
+    b.extend_from_slice(&(m.channels.len() as u64).to_le_bytes());
+    for c in &m.channels {
+        b.extend_from_slice(&(c.input_len as u64).to_le_bytes());
+        b.extend_from_slice(&(c.output_len as u64).to_le_bytes());
+        b.extend_from_slice(&c.weight.to_le_bytes());
+    }
     for v in m.mean.iter().chain(&m.matrix) {
         b.extend_from_slice(&v.to_le_bytes());
     }
@@ -159,9 +198,9 @@ pub(super) fn decode(b: &[u8]) -> Result<SubspaceModel> {
         return Err(corrupt("subspace model checksum mismatch (damaged bytes)"));
     }
     let version = u32::from_le_bytes([b[8], b[9], b[10], b[11]]);
-    if version != VERSION {
+    if version != VERSION && version != 1 {
         return Err(corrupt(format!(
-            "unsupported subspace model version {version} (expected {VERSION})"
+            "unsupported subspace model version {version} (expected 1 or {VERSION})"
         )));
     }
     let projection = match b[12] {
@@ -185,16 +224,60 @@ pub(super) fn decode(b: &[u8]) -> Result<SubspaceModel> {
     }
     let input_dim = usize::try_from(u64_at(b, 16)).map_err(|_| corrupt("input dim too large"))?;
     let output_dim = usize::try_from(u64_at(b, 24)).map_err(|_| corrupt("output dim too large"))?;
-    let values = input_dim
-        .checked_mul(output_dim)
-        .and_then(|v| v.checked_add(input_dim))
-        .filter(|&v| v <= MAX_VALUES + input_dim)
+    let mut at = HEADER;
+    let channels = if version == 1 {
+        vec![Channel {
+            input_len: input_dim,
+            output_len: output_dim,
+            weight: 1.0,
+        }]
+    } else {
+        if body.len() < at + 8 {
+            return Err(corrupt(
+                "subspace model is truncated before its channel count",
+            ));
+        }
+        let count = usize::try_from(u64_at(b, at))
+            .ok()
+            .filter(|&c| (1..=MAX_CHANNELS).contains(&c))
+            .ok_or_else(|| corrupt(format!("channel count is not 1 to {MAX_CHANNELS}")))?;
+        at += 8;
+        if body.len() < at + count * CHANNEL_BYTES {
+            return Err(corrupt(
+                "subspace model is truncated in its channel records",
+            ));
+        }
+        let mut channels = Vec::with_capacity(count);
+        for _ in 0..count {
+            let len = |v: u64| usize::try_from(v).map_err(|_| corrupt("channel length too large"));
+            channels.push(Channel {
+                input_len: len(u64_at(b, at))?,
+                output_len: len(u64_at(b, at + 8))?,
+                weight: f32::from_le_bytes([b[at + 16], b[at + 17], b[at + 18], b[at + 19]]),
+            });
+            at += CHANNEL_BYTES;
+        }
+        channels
+    };
+    let matrix_values = channels
+        .iter()
+        .try_fold(0usize, |acc, c| {
+            c.input_len
+                .checked_mul(c.output_len)
+                .and_then(|v| v.checked_add(acc))
+        })
+        .filter(|&v| v <= MAX_VALUES)
         .ok_or_else(|| {
             corrupt(format!(
                 "dimensions {input_dim} × {output_dim} are too large"
             ))
         })?;
-    let data = &body[HEADER..];
+    let values = matrix_values.checked_add(input_dim).ok_or_else(|| {
+        corrupt(format!(
+            "dimensions {input_dim} × {output_dim} are too large"
+        ))
+    })?;
+    let data = &body[at..];
     if data.len() != values * 4 {
         return Err(corrupt(format!(
             "subspace model data is {} bytes, dimensions {input_dim} × {output_dim} need {}",
@@ -215,6 +298,7 @@ pub(super) fn decode(b: &[u8]) -> Result<SubspaceModel> {
         output_dim,
         mean,
         matrix,
+        channels,
     };
     validate(&m)?;
     Ok(m)

@@ -1,6 +1,9 @@
 //! The subspace model: PCA (Eigenfaces) or PCA followed by LDA (Fisherfaces), fitted once
-//! with faer and stored as one composed projection matrix, so that projecting a face is one
-//! matrix-vector product followed by L2 normalisation.
+//! with faer and stored as one composed projection matrix per channel of the feature vector,
+//! so that projecting a face is one matrix-vector product per channel followed by L2
+//! normalisation. With several channels (say edge-orientation and LBP histograms) each gets
+//! its own PCA/LDA, and the cosine of two templates is the weighted mean of the channels'
+//! cosines (score-level fusion).
 //!
 //! ```
 //! # fn main() -> wavegate::Result<()> {
@@ -75,6 +78,28 @@ impl std::fmt::Display for Fallback {
     }
 }
 
+/// One slice of the feature vector with its own projection, as the caller lays it out for
+/// [`SubspaceOptions::channels`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChannelSpec {
+    /// Number of consecutive features in the channel.
+    pub len: usize,
+    /// Weight of the channel's cosine in the fused score (finite, > 0).
+    pub weight: f32,
+}
+
+/// One fitted channel: `input_len` consecutive features projected to `output_len` template
+/// values, L2-normalised to length `sqrt(weight / total weight)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Channel {
+    /// Features taken.
+    pub input_len: usize,
+    /// Template values given.
+    pub output_len: usize,
+    /// Weight of the channel's cosine in the fused score.
+    pub weight: f32,
+}
+
 /// The default LDA ridge of [`SubspaceOptions`].
 pub const DEFAULT_REGULARISATION: f64 = 0.1;
 
@@ -97,6 +122,9 @@ pub struct SubspaceOptions {
     pub regularisation: f64,
     /// How PCA is computed (the result is the same subspace).
     pub pca_method: pca::PcaMethod,
+    /// How the feature vector splits into channels, each fitted on its own (the lengths
+    /// must add up to the feature length); empty = one channel of weight 1.
+    pub channels: Vec<ChannelSpec>,
 }
 
 impl Default for SubspaceOptions {
@@ -112,14 +140,17 @@ impl Default for SubspaceOptions {
             whitening: Whitening::None,
             regularisation: DEFAULT_REGULARISATION,
             pca_method: pca::PcaMethod::Auto,
+            channels: Vec::new(),
         }
     }
 }
 
-/// A fitted projection: `template = normalise(Pᵀ (x − mean))`.
+/// A fitted projection: per channel `c`, `template_c = sqrt(w_c / Σw) · normalise(P_cᵀ (x_c −
+/// mean_c))`, the channels' templates one after the other (so the whole template has unit
+/// length and a dot product of two templates is the weighted mean of the channel cosines).
 ///
-/// Stores the mean (`input_dim` values) and ONE composed `input_dim × output_dim` matrix
-/// (PCA, LDA and whitening multiplied together), in `f32`.
+/// Stores the mean (`input_dim` values) and ONE composed `input_len × output_len` matrix per
+/// channel (PCA, LDA and whitening multiplied together), in `f32`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "codec::ModelRepr", into = "codec::ModelRepr")]
 pub struct SubspaceModel {
@@ -129,8 +160,10 @@ pub struct SubspaceModel {
     input_dim: usize,
     output_dim: usize,
     mean: Vec<f32>,
-    /// Row-major `input_dim × output_dim`.
+    /// Per channel, row-major `input_len × output_len`, one after the other.
     matrix: Vec<f32>,
+    /// The channels, in feature order (at least one).
+    channels: Vec<Channel>,
 }
 
 impl SubspaceModel {
@@ -197,6 +230,33 @@ impl SubspaceModel {
             }
         }
 
+        let specs = if options.channels.is_empty() {
+            vec![ChannelSpec {
+                len: d,
+                weight: 1.0,
+            }]
+        } else {
+            options.channels.clone()
+        };
+        let total: usize = specs.iter().map(|c| c.len).sum();
+        if total != d || specs.iter().any(|c| c.len == 0) {
+            return Err(Error::Shape {
+                what: "subspace channel lengths",
+                expected: format!("non-zero lengths adding up to the feature length {d}"),
+                got: format!("{:?}", specs.iter().map(|c| c.len).collect::<Vec<_>>()),
+            });
+        }
+        if let Some(c) = specs
+            .iter()
+            .find(|c| !(c.weight.is_finite() && c.weight > 0.0))
+        {
+            return Err(Error::Parameter {
+                name: "channel weight",
+                value: c.weight.to_string(),
+                expected: "a finite number > 0",
+            });
+        }
+
         // dense class indices
         let mut index: HashMap<usize, usize> = HashMap::new();
         let dense: Vec<usize> = labels
@@ -208,17 +268,6 @@ impl SubspaceModel {
             .collect();
         let classes = index.len();
 
-        let mut mean = vec![0.0f64; d];
-        for s in samples {
-            for (m, &v) in mean.iter_mut().zip(s) {
-                *m += v as f64;
-            }
-        }
-        for m in &mut mean {
-            *m /= n as f64;
-        }
-        let centred = Mat::from_fn(n, d, |i, j| samples[i][j] as f64 - mean[j]);
-
         let (projection, fallback) = match options.projection {
             Projection::Pca => (Projection::Pca, None),
             Projection::PcaLda if classes < 2 => (Projection::Pca, Some(Fallback::SingleClass)),
@@ -227,52 +276,29 @@ impl SubspaceModel {
             }
             Projection::PcaLda => (Projection::PcaLda, None),
         };
-
-        let composed: Mat<f64> = match projection {
-            Projection::Pca => {
-                let k = options.pca_components.unwrap_or(usize::MAX);
-                let p = pca::fit(&centred, k, options.pca_method)?;
-                let mut w = p.components;
-                if options.whitening == Whitening::Whiten {
-                    for (j, var) in p.variances.iter().enumerate() {
-                        let s = 1.0 / var.sqrt();
-                        for x in w.col_mut(j).iter_mut() {
-                            *x *= s;
-                        }
-                    }
-                }
-                w
-            }
-            Projection::PcaLda => {
-                let limit = n - classes;
-                let k = options.pca_components.unwrap_or(limit).min(limit);
-                let p = pca::fit(&centred, k, options.pca_method)?;
-                let reduced = &centred * &p.components;
-                let s = lda::scatter(&reduced, &dense, classes);
-                let r = options.lda_components.unwrap_or(classes - 1);
-                let l = fit_lda_with_fallback_ridge(&s, r, options.regularisation)?;
-                let mut w = l.directions;
-                if options.whitening == Whitening::None {
-                    for j in 0..w.ncols() {
-                        let norm = w.col(j).norm_l2();
-                        if norm > 0.0 {
-                            for x in w.col_mut(j).iter_mut() {
-                                *x /= norm;
-                            }
-                        }
-                    }
-                }
-                &p.components * &w
-            }
-        };
-
-        let output_dim = composed.ncols();
-        let mut matrix = Vec::with_capacity(d * output_dim);
-        for i in 0..d {
-            for j in 0..output_dim {
-                matrix.push(composed[(i, j)] as f32);
-            }
+        let mut mean = Vec::with_capacity(d);
+        let mut matrix = Vec::new();
+        let mut channels = Vec::with_capacity(specs.len());
+        let mut start = 0;
+        for spec in &specs {
+            let fitted = fit_channel(
+                samples,
+                start..start + spec.len,
+                &dense,
+                classes,
+                projection,
+                options,
+            )?;
+            start += spec.len;
+            channels.push(Channel {
+                input_len: spec.len,
+                output_len: fitted.output_len,
+                weight: spec.weight,
+            });
+            mean.extend(fitted.mean);
+            matrix.extend(fitted.matrix);
         }
+        let output_dim = channels.iter().map(|c| c.output_len).sum();
         if matrix.iter().any(|v| !v.is_finite()) {
             return Err(Error::Numerical(
                 "subspace fit produced non-finite projection values".into(),
@@ -284,8 +310,9 @@ impl SubspaceModel {
             whitening: options.whitening,
             input_dim: d,
             output_dim,
-            mean: mean.iter().map(|&m| m as f32).collect(),
+            mean,
             matrix,
+            channels,
         })
     }
 
@@ -311,28 +338,45 @@ impl SubspaceModel {
         }
         out.clear();
         out.resize(self.output_dim, 0.0);
-        let o = self.output_dim;
-        for ((&xi, &mi), row) in x.iter().zip(&self.mean).zip(self.matrix.chunks_exact(o)) {
-            let c = xi - mi;
-            for (acc, &w) in out.iter_mut().zip(row) {
-                *acc += c * w;
+        let total_weight: f32 = self.channels.iter().map(|c| c.weight).sum();
+        let (mut at_in, mut at_out, mut at_matrix) = (0, 0, 0);
+        for c in &self.channels {
+            let o = c.output_len;
+            let acc = &mut out[at_out..at_out + o];
+            let rows = &self.matrix[at_matrix..at_matrix + c.input_len * o];
+            let xs = &x[at_in..at_in + c.input_len];
+            let ms = &self.mean[at_in..at_in + c.input_len];
+            for ((&xi, &mi), row) in xs.iter().zip(ms).zip(rows.chunks_exact(o)) {
+                let v = xi - mi;
+                for (a, &w) in acc.iter_mut().zip(row) {
+                    *a += v * w;
+                }
             }
+            let norm = acc.iter().map(|v| v * v).sum::<f32>().sqrt();
+            if !norm.is_finite() {
+                return Err(Error::Degenerate {
+                    what: "subspace projection input".into(),
+                    reason: "has non-finite values".into(),
+                });
+            }
+            if norm > 0.0 {
+                let s = (c.weight / total_weight).sqrt() / norm;
+                acc.iter_mut().for_each(|v| *v *= s);
+            }
+            at_in += c.input_len;
+            at_out += o;
+            at_matrix += c.input_len * o;
         }
+        // A channel equal to the mean contributes zeros; renormalise the rest.
         let norm = out.iter().map(|v| v * v).sum::<f32>().sqrt();
-        if !norm.is_finite() {
-            return Err(Error::Degenerate {
-                what: "subspace projection input".into(),
-                reason: "has non-finite values".into(),
-            });
-        }
         if norm == 0.0 {
             return Err(Error::Degenerate {
                 what: "subspace projection".into(),
                 reason: "is zero (input equals the model mean): no direction".into(),
             });
         }
-        for v in out.iter_mut() {
-            *v /= norm;
+        if (norm - 1.0).abs() > 1e-6 {
+            out.iter_mut().for_each(|v| *v /= norm);
         }
         Ok(())
     }
@@ -367,9 +411,15 @@ impl SubspaceModel {
         &self.mean
     }
 
-    /// The composed projection matrix, row-major `input_dim × output_dim`.
+    /// The composed projection matrices, per channel row-major `input_len × output_len`,
+    /// one after the other (for one channel: row-major `input_dim × output_dim`).
     pub fn matrix(&self) -> &[f32] {
         &self.matrix
+    }
+
+    /// The channels, in feature order.
+    pub fn channels(&self) -> &[Channel] {
+        &self.channels
     }
 
     /// Versioned binary form (magic, version, dimensions, data, SHA-256 trailer).
@@ -382,6 +432,86 @@ impl SubspaceModel {
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         codec::decode(bytes)
     }
+}
+
+/// One channel's mean and composed matrix.
+struct FittedChannel {
+    output_len: usize,
+    mean: Vec<f32>,
+    /// Row-major `input_len × output_len`.
+    matrix: Vec<f32>,
+}
+
+/// Fits PCA or PCA+LDA on the features `range` of every sample.
+fn fit_channel(
+    samples: &[Vec<f32>],
+    range: std::ops::Range<usize>,
+    dense: &[usize],
+    classes: usize,
+    projection: Projection,
+    options: &SubspaceOptions,
+) -> Result<FittedChannel> {
+    let n = samples.len();
+    let d = range.len();
+    let mut mean = vec![0.0f64; d];
+    for s in samples {
+        for (m, &v) in mean.iter_mut().zip(&s[range.clone()]) {
+            *m += v as f64;
+        }
+    }
+    for m in &mut mean {
+        *m /= n as f64;
+    }
+    let centred = Mat::from_fn(n, d, |i, j| samples[i][range.start + j] as f64 - mean[j]);
+    let composed: Mat<f64> = match projection {
+        Projection::Pca => {
+            let k = options.pca_components.unwrap_or(usize::MAX);
+            let p = pca::fit(&centred, k, options.pca_method)?;
+            let mut w = p.components;
+            if options.whitening == Whitening::Whiten {
+                for (j, var) in p.variances.iter().enumerate() {
+                    let s = 1.0 / var.sqrt();
+                    for x in w.col_mut(j).iter_mut() {
+                        *x *= s;
+                    }
+                }
+            }
+            w
+        }
+        Projection::PcaLda => {
+            let limit = n - classes;
+            let k = options.pca_components.unwrap_or(limit).min(limit);
+            let p = pca::fit(&centred, k, options.pca_method)?;
+            let reduced = &centred * &p.components;
+            let s = lda::scatter(&reduced, dense, classes);
+            let r = options.lda_components.unwrap_or(classes - 1);
+            let l = fit_lda_with_fallback_ridge(&s, r, options.regularisation)?;
+            let mut w = l.directions;
+            if options.whitening == Whitening::None {
+                for j in 0..w.ncols() {
+                    let norm = w.col(j).norm_l2();
+                    if norm > 0.0 {
+                        for x in w.col_mut(j).iter_mut() {
+                            *x /= norm;
+                        }
+                    }
+                }
+            }
+            &p.components * &w
+        }
+    };
+    let output_len = composed.ncols();
+    let mut matrix = Vec::with_capacity(d * output_len);
+    for i in 0..d {
+        for j in 0..output_len {
+            matrix.push(composed[(i, j)] as f32);
+        }
+    }
+    Ok(FittedChannel {
+        output_len,
+        mean: mean.iter().map(|&m| m as f32).collect(),
+        matrix,
+    })
 }
 
 /// Ridges tried, in turn, when the within-class scatter is singular at the requested
@@ -559,6 +689,107 @@ mod tests {
         assert!(m.project(&[f32::INFINITY; 10]).is_err());
         let mean = m.mean().to_vec();
         assert!(m.project(&mean).is_err());
+    }
+
+    /// Two channels: the template's dot product is the weighted mean of the cosines of
+    /// single-channel models fitted on each slice on its own (the slow reference).
+    #[test]
+    fn channels_fuse_the_cosines_of_separate_models() {
+        let (x, y) = people(6, 5, 30, 11);
+        let opts = SubspaceOptions {
+            channels: vec![
+                ChannelSpec {
+                    len: 12,
+                    weight: 1.0,
+                },
+                ChannelSpec {
+                    len: 18,
+                    weight: 3.0,
+                },
+            ],
+            ..Default::default()
+        };
+        let m = SubspaceModel::fit(&x, &y, &opts).unwrap();
+        assert_eq!(m.channels().len(), 2);
+        assert_eq!(m.output_dim(), 10);
+        let slice = |r: std::ops::Range<usize>| -> Vec<Vec<f32>> {
+            x.iter().map(|v| v[r.clone()].to_vec()).collect()
+        };
+        let a = SubspaceModel::fit(&slice(0..12), &y, &SubspaceOptions::default()).unwrap();
+        let b = SubspaceModel::fit(&slice(12..30), &y, &SubspaceOptions::default()).unwrap();
+        let dot = |u: &[f32], v: &[f32]| u.iter().zip(v).map(|(p, q)| p * q).sum::<f32>();
+        for (i, j) in [(0, 1), (0, 7), (3, 20), (29, 4)] {
+            let fused = dot(&m.project(&x[i]).unwrap(), &m.project(&x[j]).unwrap());
+            let ca = dot(
+                &a.project(&x[i][..12]).unwrap(),
+                &a.project(&x[j][..12]).unwrap(),
+            );
+            let cb = dot(
+                &b.project(&x[i][12..]).unwrap(),
+                &b.project(&x[j][12..]).unwrap(),
+            );
+            let want = (ca + 3.0 * cb) / 4.0;
+            assert!((fused - want).abs() < 1e-4, "{i},{j}: {fused} vs {want}");
+        }
+        let t = m.project(&x[2]).unwrap();
+        assert!((t.iter().map(|v| v * v).sum::<f32>() - 1.0).abs() < 1e-5);
+        // bytes and serde keep the channels; damage is still caught
+        let bytes = m.to_bytes();
+        assert_eq!(SubspaceModel::from_bytes(&bytes).unwrap(), m);
+        for pos in (0..bytes.len()).step_by(13) {
+            let mut d = bytes.clone();
+            d[pos] ^= 0x11;
+            assert!(SubspaceModel::from_bytes(&d).is_err(), "flip at {pos}");
+        }
+        let json = serde_json::to_string(&m).unwrap();
+        assert_eq!(serde_json::from_str::<SubspaceModel>(&json).unwrap(), m);
+        // lengths that do not add up, and bad weights, are errors
+        for channels in [
+            vec![ChannelSpec {
+                len: 29,
+                weight: 1.0,
+            }],
+            vec![
+                ChannelSpec {
+                    len: 30,
+                    weight: 1.0,
+                },
+                ChannelSpec {
+                    len: 0,
+                    weight: 1.0,
+                },
+            ],
+            vec![ChannelSpec {
+                len: 30,
+                weight: 0.0,
+            }],
+            vec![ChannelSpec {
+                len: 30,
+                weight: f32::NAN,
+            }],
+        ] {
+            let o = SubspaceOptions {
+                channels,
+                ..Default::default()
+            };
+            assert!(SubspaceModel::fit(&x, &y, &o).is_err());
+        }
+    }
+
+    /// Version-1 bytes (the first round's single-matrix layout) still load, as one channel.
+    #[test]
+    fn version_one_bytes_load_as_one_channel() {
+        use sha2::{Digest, Sha256};
+        let (x, y) = people(4, 4, 12, 6);
+        let m = SubspaceModel::fit(&x, &y, &SubspaceOptions::default()).unwrap();
+        let v2 = m.to_bytes();
+        // v1: same header with version 1, no channel records, then mean and matrix
+        let mut v1 = v2[..32].to_vec();
+        v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+        v1.extend_from_slice(&v2[32 + 8 + 20..v2.len() - 32]);
+        let digest = Sha256::digest(&v1);
+        v1.extend_from_slice(&digest);
+        assert_eq!(SubspaceModel::from_bytes(&v1).unwrap(), m);
     }
 
     #[test]

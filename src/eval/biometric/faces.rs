@@ -244,6 +244,10 @@ pub struct Described<T> {
     pub items: Vec<Option<T>>,
     /// Milliseconds spent describing each image (decoding excluded).
     pub ms: Vec<f64>,
+    /// Extra descriptions of each image (mirrored or shifted copies) that join it in the
+    /// model fit when it is enrolled (they are neither templates nor probes); may be
+    /// shorter than `items` (missing = none).
+    pub extra: Vec<Vec<T>>,
 }
 
 /// How probes are compared with the gallery.
@@ -287,19 +291,33 @@ fn score_split<T>(
 ) -> Result<SplitScores> {
     match desc {
         Descriptions::Subspace { described, options } => {
+            // The model is fitted on the enrolled images and their extra copies; the
+            // templates are the enrolled images only (as a gallery stores them).
             let mut samples = Vec::new();
             let mut labels = Vec::new();
+            let mut original = Vec::new();
             for &i in enrol {
                 if let Some(v) = &described.items[i] {
                     samples.push(v.clone());
                     labels.push(subject_of[i]);
+                    original.push(true);
+                    for e in described.extra.get(i).into_iter().flatten() {
+                        samples.push(e.clone());
+                        labels.push(subject_of[i]);
+                        original.push(false);
+                    }
                 }
             }
             let t0 = Instant::now();
             let model = SubspaceModel::fit(&samples, &labels, options)?;
             let fit_ms = t0.elapsed().as_secs_f64() * 1e3;
             let mut templates = Vec::with_capacity(samples.len());
-            for (s, &l) in samples.iter().zip(&labels) {
+            for ((s, &l), _) in samples
+                .iter()
+                .zip(&labels)
+                .zip(&original)
+                .filter(|(_, o)| **o)
+            {
                 templates.push(Template {
                     staff_id: staff_id(l)?,
                     vector: model.project(s)?,
@@ -691,7 +709,39 @@ pub fn describe_all<T>(
         ms.push(t0.elapsed().as_secs_f64() * 1e3);
         progress(k + 1, images.len());
     }
-    Ok(Described { items, ms })
+    Ok(Described {
+        items,
+        ms,
+        extra: Vec::new(),
+    })
+}
+
+/// Like [`describe_all`] in two steps: `acquire` finds and normalises the face (`Ok(None)`
+/// = failure to acquire), `describe` gives its description and `augment` its extra
+/// enrolment copies ([`Described::extra`]). Only `acquire` and `describe` are timed (the
+/// copies are made at enrolment, not per probe).
+pub fn describe_all_augmented<N, T>(
+    images: &[FaceImage],
+    limits: &crate::imageio::Limits,
+    mut acquire: impl FnMut(&Plane<u8>) -> Result<Option<N>>,
+    describe: impl Fn(&N) -> T,
+    augment: impl Fn(&N) -> Vec<T>,
+    progress: ProgressFn<'_>,
+) -> Result<Described<T>> {
+    let mut items = Vec::with_capacity(images.len());
+    let mut ms = Vec::with_capacity(images.len());
+    let mut extra = Vec::with_capacity(images.len());
+    for (k, im) in images.iter().enumerate() {
+        let plane = crate::imageio::read_grey(&im.path, limits)?;
+        let t0 = Instant::now();
+        let acquired = acquire(&plane)?;
+        let item = acquired.as_ref().map(&describe);
+        ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        extra.push(acquired.as_ref().map(&augment).unwrap_or_default());
+        items.push(item);
+        progress(k + 1, images.len());
+    }
+    Ok(Described { items, ms, extra })
 }
 
 #[cfg(test)]
@@ -754,6 +804,7 @@ mod tests {
         let described = Described {
             items: subj.iter().map(|&s| Some(s)).collect(),
             ms: vec![0.5; subj.len()],
+            extra: Vec::new(),
         };
         let sim = |a: &usize, b: &usize| if a == b { 1.0 } else { 0.0 };
         let d = Descriptions::Pairwise {
@@ -780,6 +831,7 @@ mod tests {
         let described = Described {
             items,
             ms: vec![1.0; subj.len()],
+            extra: Vec::new(),
         };
         let sim = |a: &usize, b: &usize| if a == b { 1.0 } else { 0.0 };
         let d = Descriptions::Pairwise {
@@ -816,6 +868,7 @@ mod tests {
         let described = Described {
             items,
             ms: vec![0.0; subj.len()],
+            extra: Vec::new(),
         };
         let opts = SubspaceOptions::default();
         let d: Descriptions<'_, ()> = Descriptions::Subspace {
