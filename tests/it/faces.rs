@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use wavegate::face::{
-    Acquisition, FacePipeline, NormalisedFace, PipelineOptions, features, line_edge_map,
-    line_similarity,
+    Acquisition, FacePipeline, FeatureOptions, NormalisedFace, PipelineOptions, feature_layout,
+    features, line_edge_map, line_similarity,
 };
 use wavegate::imageio::{Limits, read_grey};
 
@@ -44,7 +44,9 @@ fn detects_the_face_in_a_yale_frame() {
 
 #[test]
 fn bundled_att_faces_are_recognised() {
-    // Enrol images 1-2 of s1-s3, probe with 3-4: nearest neighbour on the features.
+    // Enrol images 1-2 of s1-s3, probe with 3-4: nearest neighbour on each channel of the
+    // features (edge orientation, LBP) with no model. The orientation histograms get all
+    // six; the raw LBP histograms (the model gives them their own LDA) get five.
     let mut pipeline = FacePipeline::new(PipelineOptions::default()).unwrap();
     let mut g = Vec::new();
     let mut p = Vec::new();
@@ -71,7 +73,18 @@ fn bundled_att_faces_are_recognised() {
             }
         }
     }
-    assert_eq!(rank1(&g, &p, |a, b| cosine(a, b)), 1.0);
+    let layout = feature_layout(64, 80, &FeatureOptions::default());
+    assert_eq!(layout.len(), len.unwrap());
+    let mut at = 0;
+    let mut rates = Vec::new();
+    for c in layout.channels() {
+        let r = at..at + c.len;
+        rates.push(rank1(&g, &p, |a, b| cosine(&a[r.clone()], &b[r.clone()])));
+        at += c.len;
+    }
+    assert_eq!(rates.len(), 2);
+    assert_eq!(rates[0], 1.0, "{rates:?}");
+    assert!(rates[1] >= 5.0 / 6.0, "{rates:?}");
 }
 
 #[test]
