@@ -1,12 +1,16 @@
 //! Tuning harness for the face features (issue 11): every variant scored on tuning splits
 //! made of AT&T images 1-5 only (the enrolment half of att-5-5), so that no setting is
-//! chosen on a protocol's own probes. Usage: `cargo run --release --example face_tune -- DIR`.
+//! chosen on a protocol's own probes. Usage:
+//! `cargo run --release --example face_tune -- DIR [aug|fuse|final|cohort] [--report]`
+//! (`--report` adds the att-5-5 and att-open figures of every variant, for the record only).
 
 use std::path::PathBuf;
 
 use wavegate::eval::biometric::faces::{Layout, scan};
 use wavegate::eval::biometric::{KnownProbe, eer, fnmr_at_fmr, identification_rate_at_fpir};
-use wavegate::face::{Acquisition, FacePipeline, FeatureOptions, PipelineOptions, features_with};
+use wavegate::face::{
+    Acquisition, FacePipeline, FeatureOptions, Mirror, PipelineOptions, features_with,
+};
 use wavegate::plane::Plane;
 use wavegate::subspace::{SubspaceModel, SubspaceOptions};
 
@@ -17,15 +21,8 @@ struct Img {
 }
 
 fn shifted(c: &Plane<f32>, dx: isize, dy: isize, mirror: bool) -> Plane<f32> {
-    let (w, h) = c.dims();
-    Plane::from_fn(w, h, |x, y| {
-        let sx = if mirror { w - 1 - x } else { x } as isize - dx;
-        let sy = y as isize - dy;
-        c.get(
-            sx.clamp(0, w as isize - 1) as usize,
-            sy.clamp(0, h as isize - 1) as usize,
-        )
-    })
+    let m = if mirror { Mirror::On } else { Mirror::Off };
+    wavegate::face::augment::shifted(c, dx, dy, m)
 }
 
 #[derive(Clone)]
