@@ -282,6 +282,48 @@ fn main() {
                 .extend([(2, 0, false), (-2, 0, false), (1, 0, true), (-1, 0, true)]);
         });
     }
+    if arg.is_empty() || arg == "subspace" {
+        for (name, whiten, reg) in [
+            ("chosen ridge 0.1", false, 0.1),
+            ("chosen ridge 0.03", false, 0.03),
+            ("chosen ridge 0.3", false, 0.3),
+            ("chosen whiten", true, 0.1),
+            ("chosen whiten ridge 0.3", true, 0.3),
+        ] {
+            add(name, &|v| {
+                v.channels = vec![(hog.clone(), 1.0), (lbp.clone(), 1.0)];
+                v.augment = mirror_shift.clone();
+                v.subspace.regularisation = reg;
+                if whiten {
+                    v.subspace.whitening = wavegate::subspace::Whitening::Whiten;
+                }
+            });
+        }
+    }
+    if arg.is_empty() || arg == "lbpcell" {
+        for cell in [6usize, 10, 12] {
+            let l = FeatureOptions {
+                lbp_cell: cell,
+                ..lbp.clone()
+            };
+            add(&format!("chosen lbp cell {cell}"), &|v| {
+                v.channels = vec![(hog.clone(), 1.0), (l.clone(), 1.0)];
+                v.augment = mirror_shift.clone();
+            });
+        }
+        let coarse = FeatureOptions {
+            lbp_cell: 16,
+            ..lbp.clone()
+        };
+        add("chosen + lbp cell 16", &|v| {
+            v.channels = vec![
+                (hog.clone(), 1.0),
+                (lbp.clone(), 1.0),
+                (coarse.clone(), 0.5),
+            ];
+            v.augment = mirror_shift.clone();
+        });
+    }
     if arg.is_empty() || arg == "cohort" {
         for c in 0..5u8 {
             for ta in [true, false] {
