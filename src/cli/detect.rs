@@ -4,18 +4,17 @@ use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use image::Rgb;
 use imageproc::drawing::draw_hollow_rect_mut;
 use imageproc::rect::Rect;
 
 use wavegate::face::{DetectOptions, FaceBox, FaceDetector};
-use wavegate::imageio::{Limits, read_grey, to_gray_image, write_png_rgb};
+use wavegate::imageio::{Limits, read_grey, to_gray_image};
 
 /// Arguments of `wavegate detect`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The frame to search (PNG, JPEG, PGM, BMP, GIF or TIFF).
+    /// The frame to search (PNG, JPEG, PGM, BMP, GIF or TIFF); `-` reads one image from stdin.
     pub image: PathBuf,
     /// Write the frame with the boxes drawn (largest face in green, others in red).
     #[arg(short = 'o', long = "output")]
@@ -39,7 +38,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         max_face: args.max_face,
         ..DetectOptions::default()
     };
-    let frame = read_grey(&args.image, &Limits::default())?;
+    if let Some(out) = &args.output {
+        super::picture::check_output(out, json)?;
+    }
+    if args.repeat.is_some() && super::input::is_stdin(&args.image) {
+        anyhow::bail!("--repeat reads the image again for every run: give a file, not `-` (stdin)");
+    }
+    let frame = super::input::read_grey_input(&args.image, &Limits::default())?;
     let mut detector = FaceDetector::new(options)?;
     let boxes = detector.detect(&frame)?;
     let to_stdout = args.output.as_deref().is_some_and(|o| o.as_os_str() == "-");
@@ -155,45 +160,7 @@ fn draw(
             }
         }
     }
-    write_overlay(&rgb, out)
-}
-
-/// Writes the overlay in the format its extension names (PNG, JPEG, BMP, TIFF, GIF, PNM),
-/// or as PNG on stdout for `-`; any other extension is refused before writing.
-fn write_overlay(rgb: &image::RgbImage, out: &std::path::Path) -> anyhow::Result<()> {
-    use image::ImageFormat;
-    if out.as_os_str() == "-" {
-        let mut bytes = Vec::new();
-        rgb.write_to(&mut std::io::Cursor::new(&mut bytes), ImageFormat::Png)
-            .with_context(|| "encoding the overlay as PNG".to_string())?;
-        std::io::Write::write_all(&mut super::out::stdout(), &bytes)?;
-        return Ok(());
-    }
-    let format = ImageFormat::from_path(out).ok().filter(|f| {
-        matches!(
-            f,
-            ImageFormat::Png
-                | ImageFormat::Jpeg
-                | ImageFormat::Bmp
-                | ImageFormat::Tiff
-                | ImageFormat::Gif
-                | ImageFormat::Pnm
-        )
-    });
-    match format {
-        Some(ImageFormat::Png) => {
-            write_png_rgb(out, rgb).with_context(|| format!("writing {}", out.display()))?
-        }
-        Some(f) => rgb
-            .save_with_format(out, f)
-            .with_context(|| format!("writing {}", out.display()))?,
-        None => anyhow::bail!(
-            "{}: unknown output format (expected .png, .jpg, .jpeg, .bmp, .tif, .tiff, .gif, \
-             .pgm/.ppm, or - for PNG on stdout)",
-            out.display()
-        ),
-    }
-    Ok(())
+    super::picture::write_rgb(&rgb, out)
 }
 
 /// One found face as the text output prints it (`face 1: x .. y .. width .. height ..`).

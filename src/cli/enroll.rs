@@ -5,12 +5,12 @@ use super::out::{errln, outln};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use super::progress::Progress;
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
+
 use wavegate::face::{FacePipeline, PipelineOptions};
 use wavegate::gallery::{self as gallery, ChangeReport, PersonEnrolment, Prepared, SkippedImage};
-use wavegate::gallery::{AcquisitionMode, EnrolOptions, ThresholdSource, Thresholds};
+use wavegate::gallery::{AcquisitionMode, EnrolOptions, EnrolSummary, ThresholdSource, Thresholds};
 use wavegate::imageio::Limits;
 use wavegate::matcher::StaffId;
 
@@ -249,21 +249,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let total: usize = people.iter().map(|p| p.images.len()).sum();
     let all_images: Vec<PathBuf> = people.iter().flat_map(|p| p.images.clone()).collect();
-    let bar = if json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(total as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} images {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = Progress::new(total as u64, "enroll", "images");
     let mut pipeline = FacePipeline::new(PipelineOptions::default())?;
     let limits = Limits::default();
     let mut skipped: Vec<SkippedImage> = Vec::new();
     let mut enrolments = Vec::with_capacity(people.len());
     for PersonFiles { id, name, images } in people {
-        bar.set_message(id.to_string());
+        bar.set_message(id.as_str());
         let mut accepted = Vec::new();
         for path in images {
             match gallery::prepare_image(&mut pipeline, &path, mode, &limits)? {
@@ -284,45 +276,27 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             images: accepted,
         });
     }
-    bar.finish_and_clear();
+    bar.finish();
     let options = EnrolOptions {
         target_fmr: args.fmr,
         key_hint: args.key_hint.clone(),
         ..EnrolOptions::default()
     };
-    let mut report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
+    let report = gallery::enrol(&args.gallery, &key, mode, enrolments, &options)?;
     if report.changed {
         args.state.record(&args.gallery, report.gallery_version)?;
     }
-    let failures = skipped.iter().filter(|s| s.failure_to_enrol).count();
     if !json {
         for s in &report.skipped {
             errln!("skipped {}: {}", s.image, s.reason);
         }
     }
     let hint = crop_hint(mode, &skipped, total, &all_images);
-    skipped.append(&mut report.skipped);
+    let summary = EnrolSummary::new(report.clone(), skipped, total, hint);
     if json {
-        outln!(
-            "{}",
-            json!({
-                "changed": report.changed,
-                "gallery_version": report.gallery_version,
-                "enrolled": report.added,
-                "skipped": skipped,
-                "failures_to_enrol": failures,
-                "images_given": total,
-                "staff": report.staff,
-                "images": report.images,
-                "thresholds": report.thresholds,
-                "model": report.model,
-                "note": report.note,
-                "hint": hint,
-                "warning": report.thresholds.warning(),
-            })
-        );
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
-        for a in &report.added {
+        for a in &summary.enrolled {
             outln!(
                 "enrolled {}: {} image(s) added, {} in all{}",
                 a.staff_id,
@@ -331,8 +305,11 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 if a.new_person { " (new)" } else { "" }
             );
         }
-        outln!("failures to enrol (no usable face): {failures} of {total} image(s)");
-        if let Some(h) = &hint {
+        outln!(
+            "failures to enrol (no usable face): {} of {total} image(s)",
+            summary.failures_to_enrol
+        );
+        if let Some(h) = &summary.hint {
             outln!("hint: {h}");
         }
         if report.changed {

@@ -4,18 +4,17 @@ use super::out::{errln, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use image::{Rgb, RgbImage};
 use imageproc::drawing::draw_line_segment_mut;
 
 use wavegate::face::lines::crop_to_u8;
 use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, line_edge_map, line_profiles};
-use wavegate::imageio::{Limits, read_grey, write_png_rgb};
+use wavegate::imageio::Limits;
 
 /// Arguments of `wavegate lines`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The image: a whole frame (the face is detected) or, with --cropped, a face crop.
+    /// The image: a whole frame (the face is detected) or, with --cropped, a face crop; `-` reads one image from stdin.
     pub image: PathBuf,
     /// The input is already a face crop (AT&T-like): no detection.
     #[arg(long)]
@@ -28,9 +27,23 @@ pub struct Args {
     pub scale: u32,
 }
 
+/// What `lines --json` prints.
+#[derive(serde::Serialize)]
+struct Summary<'a> {
+    schema_version: u32,
+    /// The face found, or null (with `message`) when none was.
+    face: Option<wavegate::face::FaceBox>,
+    faces_found: usize,
+    segments: usize,
+    feature_rows: Option<wavegate::face::FeatureRows>,
+    output: Option<&'a std::path::Path>,
+    message: Option<&'static str>,
+}
+
 /// Runs the command: exit 0 when drawn, 1 when no face was found, 2 on error.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
-    let frame = read_grey(&args.image, &Limits::default())?;
+    super::picture::check_output(&args.output, json)?;
+    let frame = super::input::read_grey_input(&args.image, &Limits::default())?;
     let options = PipelineOptions::default();
     let mut pipeline = FacePipeline::new(options)?;
     let acquisition = if args.cropped {
@@ -40,10 +53,16 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let Some(face) = pipeline.normalise(&frame, acquisition)? else {
         if json {
-            outln!(
-                "{}",
-                serde_json::json!({ "face": null, "message": "no face found" })
-            );
+            let summary = Summary {
+                schema_version: wavegate::SCHEMA_VERSION,
+                face: None,
+                faces_found: 0,
+                segments: 0,
+                feature_rows: None,
+                output: None,
+                message: Some("no face found"),
+            };
+            outln!("{}", serde_json::to_string(&summary)?);
         } else {
             errln!("wavegate: no face found in {}", args.image.display());
         }
@@ -78,19 +97,21 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         let b = ((seg.b.x + 0.5) * s, (seg.b.y + 0.5) * s);
         draw_line_segment_mut(&mut rgb, a, b, Rgb([60, 255, 60]));
     }
-    write_png_rgb(&args.output, &rgb)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    super::picture::write_rgb(&rgb, &args.output)?;
+    if super::picture::on_stdout(&args.output) {
+        return Ok(ExitCode::SUCCESS);
+    }
     if json {
-        outln!(
-            "{}",
-            serde_json::json!({
-                "face": face.face,
-                "faces_found": face.faces_found,
-                "segments": map.segments.len(),
-                "feature_rows": profiles.features,
-                "output": args.output,
-            })
-        );
+        let summary = Summary {
+            schema_version: wavegate::SCHEMA_VERSION,
+            face: Some(face.face),
+            faces_found: face.faces_found,
+            segments: map.segments.len(),
+            feature_rows: Some(profiles.features),
+            output: Some(&args.output),
+            message: None,
+        };
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
         outln!(
             "{} line segments; rows: brows {} eyes {} nose {} mouth {}; faces found {}; wrote {}",

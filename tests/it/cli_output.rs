@@ -268,3 +268,198 @@ fn detect_output_format_by_extension_and_stdout() {
     assert_eq!(o.status.code(), Some(2), "{}", show(&o));
     assert!(!bad.exists());
 }
+
+/// Runs `args` with `input` piped on stdin.
+fn wg_stdin(args: &[String], input: &[u8]) -> Output {
+    use std::io::Write as _;
+    let mut child = wg(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // A command that fails before reading closes its stdin: a broken pipe here is fine.
+    let _ = stdin.write_all(input);
+    drop(stdin);
+    child.wait_with_output().unwrap()
+}
+
+/// An image argument of `-` reads the image from stdin (a camera pipeline): `verify` decides
+/// the same as from the file and audits the source as `<stdin>`; `detect -` finds the same
+/// faces; an empty or truncated stream is exit 2 with one line naming `<stdin>`.
+#[test]
+fn image_from_stdin() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("g");
+    copy_dir(&repo().join("gallery"), &g);
+    let s = |p: &Path| p.display().to_string();
+    let probe = repo().join("tests/data/probes/s7_8.pgm");
+    let bytes = std::fs::read(&probe).unwrap();
+    let audit = dir.path().join("audit.log");
+    let verify = |image: &str| -> Vec<String> {
+        [
+            "--json",
+            "verify",
+            "--gallery",
+            &s(&g),
+            "--state",
+            &s(&dir.path().join("state.json")),
+            "--audit",
+            &s(&audit),
+            "--claim",
+            "s7",
+            image,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let from_file = wg(&verify(&s(&probe))).output().unwrap();
+    let from_stdin = wg_stdin(&verify("-"), &bytes);
+    assert_eq!(from_stdin.status.code(), Some(0), "{}", show(&from_stdin));
+    let score = |o: &Output| {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (v["decision"].clone(), v["score"].clone())
+    };
+    assert_eq!(score(&from_stdin), score(&from_file));
+    let log = std::fs::read_to_string(&audit).unwrap();
+    assert!(log.lines().last().unwrap().contains("<stdin>"), "{log}");
+
+    let scene = repo().join("tests/data/scenes/scene01.jpg");
+    let detect = |image: &str| ["--json".to_string(), "detect".into(), image.into()].to_vec();
+    let a = wg(&detect(&s(&scene))).output().unwrap();
+    let b = wg_stdin(&detect("-"), &std::fs::read(&scene).unwrap());
+    assert_eq!(b.status.code(), Some(0), "{}", show(&b));
+    assert_eq!(a.stdout, b.stdout);
+
+    for input in [&b""[..], &bytes[..40]] {
+        let o = wg_stdin(&["detect".into(), "-".into()], input);
+        no_panic(&o, "detect - with a bad stream");
+        assert_eq!(o.status.code(), Some(2), "{}", show(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("<stdin>") && err.trim().lines().count() == 1,
+            "{err}"
+        );
+    }
+}
+
+/// Long work prints a progress line on stderr when stderr is not a terminal (here every
+/// unit, through the tests' knob; every 5 s in the field): `enroll --from-dir` and
+/// `eval edges`, with and without `--json`, and stdout keeps only the result.
+#[test]
+fn progress_lines_when_stderr_is_not_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let g = dir.path().join("g");
+    let mut enroll = wg(&[
+        "--json".into(),
+        "enroll".into(),
+        "--gallery".into(),
+        s(&g),
+        "--state".into(),
+        s(&dir.path().join("state.json")),
+        "--cropped".into(),
+        "--from-dir".into(),
+        s(&repo().join("tests/data/checkpoint")),
+    ]);
+    let o = enroll.env("WAVEGATE_PROGRESS_EVERY", "0").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("enroll: ")).collect();
+    assert!(!lines.is_empty(), "{}", show(&o));
+    let last = lines.last().unwrap();
+    assert!(last.contains("images (100%)"), "{last}");
+    serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("stdout is the JSON alone");
+
+    let bsds = crate::shared::shared_data("bsds500");
+    let mut eval = wg(&[
+        "eval".into(),
+        "edges".into(),
+        "--bsds".into(),
+        s(&bsds),
+        "--split".into(),
+        "test".into(),
+        "--pb".into(),
+        s(&bsds.join("bench_sample/pb_png")),
+        "--thresholds".into(),
+        "3".into(),
+    ]);
+    let o = eval.env("WAVEGATE_PROGRESS_EVERY", "0").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("eval edges pb: 5/5 images (100%)"),
+        "{}",
+        show(&o)
+    );
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("eval edges pb:"));
+}
+
+/// Every command that draws a picture with `-o` writes the format the extension names,
+/// refuses an unknown extension before any work (exit 2, nothing written), writes PNG on
+/// stdout for `-` (no file named `-`, nothing else on stdout), and refuses `-o -` with
+/// `--json`, which needs stdout too.
+#[test]
+fn picture_outputs_follow_the_extension_and_dash() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let photo = s(&repo().join("tests/data/images/253055.jpg"));
+    let crop = s(&repo().join("tests/data/probes/s7_8.pgm"));
+    let commands: Vec<Vec<String>> = vec![
+        vec!["edges".into(), photo.clone()],
+        vec!["wavelet".into(), photo.clone()],
+        vec!["lines".into(), crop.clone(), "--cropped".into()],
+        vec![
+            "obstacles".into(),
+            photo,
+            "--robot".into(),
+            "240,300,20".into(),
+        ],
+        vec!["detect".into(), crop],
+    ];
+    for base in commands {
+        let with = |json: bool, out: &str| {
+            let mut v: Vec<String> = if json { vec!["--json".into()] } else { vec![] };
+            v.extend(base.iter().cloned());
+            v.extend(["-o".to_string(), out.to_string()]);
+            let o = wg(&v).current_dir(dir.path()).output().unwrap();
+            no_panic(&o, &v.join(" "));
+            o
+        };
+        let what = &base[0];
+        let jpg = dir.path().join(format!("{what}.jpg"));
+        let o = with(false, &s(&jpg));
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{what}: {}",
+            show(&o)
+        );
+        assert_eq!(
+            &std::fs::read(&jpg).unwrap()[..2],
+            &[0xFF, 0xD8],
+            "{what}: JPEG"
+        );
+        let bad = dir.path().join(format!("{what}.xyz"));
+        let o = with(false, &s(&bad));
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", show(&o));
+        assert!(!bad.exists(), "{what}: nothing written");
+        let o = with(false, "-");
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{what}: {}",
+            show(&o)
+        );
+        assert_eq!(
+            &o.stdout[..8],
+            b"\x89PNG\r\n\x1a\n",
+            "{what}: PNG on stdout"
+        );
+        image::load_from_memory(&o.stdout).expect("stdout is the PNG alone");
+        assert!(!dir.path().join("-").exists(), "{what}: no file named -");
+        let o = with(true, "-");
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", show(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["error"].as_str().unwrap().contains("-o -"), "{v}");
+    }
+}
