@@ -2,12 +2,11 @@
 //! dataset folder, with the subspace or the line edge map matcher.
 
 use super::out::outln;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::progress::Progress;
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use wavegate::eval::biometric::faces::{
     Described, Descriptions, FaceReport, Layout, Protocol, RawPixelOptions, describe_all,
@@ -114,19 +113,6 @@ pub struct Args {
     pub regularisation: f64,
 }
 
-fn bar(len: usize, what: &str, json: bool) -> ProgressBar {
-    if json || !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len as u64);
-    // the template is a literal known to be valid
-    if let Ok(style) = ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} {eta}") {
-        pb.set_style(style.progress_chars("=> "));
-    }
-    pb.set_message(what.to_string());
-    pb
-}
-
 fn parse_size(s: &str) -> anyhow::Result<RawPixelOptions> {
     let (w, h) = s
         .split_once('x')
@@ -182,8 +168,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let images = scan(&args.dir, layout)?;
     let limits = Limits::default();
 
-    let pb = bar(images.len(), "describe", json);
-    let mut tick = |done: usize, _total: usize| pb.set_position(done as u64);
+    let pb = Progress::new(images.len() as u64, "eval faces: describe", "images");
+    let mut tick = |done: usize, total: usize| pb.set_position(done as u64, total as u64);
     let report: FaceReport = match args.matcher {
         MatcherArg::Subspace => {
             let described: Described<Vec<f32>> = match args.features {
@@ -222,12 +208,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                     )?
                 }
             };
-            pb.finish_and_clear();
+            pb.finish();
             let d: Descriptions<'_, ()> = Descriptions::Subspace {
                 described: &described,
                 options: &options,
             };
-            run_protocol(protocol, &images, &d, json)?
+            run_protocol(protocol, &images, &d)?
         }
         MatcherArg::Lines => {
             anyhow::ensure!(
@@ -245,13 +231,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 },
                 &mut tick,
             )?;
-            pb.finish_and_clear();
+            pb.finish();
             let sim = |a: &LineEdgeMap, b: &LineEdgeMap| line_similarity(a, b);
             let d = Descriptions::Pairwise {
                 described: &described,
                 similarity: &sim,
             };
-            run_protocol(protocol, &images, &d, json)?
+            run_protocol(protocol, &images, &d)?
         }
     };
 
@@ -296,13 +282,11 @@ fn run_protocol<T>(
     protocol: Protocol,
     images: &[wavegate::eval::biometric::faces::FaceImage],
     d: &Descriptions<'_, T>,
-    json: bool,
 ) -> anyhow::Result<FaceReport> {
-    let pb = bar(0, "match", json);
+    let pb = Progress::new(0, "eval faces: match", "steps");
     let report = evaluate(protocol, images, d, &mut |done, total| {
-        pb.set_length(total as u64);
-        pb.set_position(done as u64);
+        pb.set_position(done as u64, total as u64);
     })?;
-    pb.finish_and_clear();
+    pb.finish();
     Ok(report)
 }

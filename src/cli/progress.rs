@@ -22,7 +22,7 @@ pub(super) struct Progress {
     every: Duration,
     start: Instant,
     done: AtomicU64,
-    len: u64,
+    len: AtomicU64,
     /// What is being done, e.g. "eval edges wavelet".
     what: String,
     /// What one unit is, e.g. "images".
@@ -58,7 +58,7 @@ impl Progress {
             every,
             start,
             done: AtomicU64::new(0),
-            len,
+            len: AtomicU64::new(len),
             what: what.to_string(),
             unit,
         }
@@ -68,6 +68,20 @@ impl Progress {
     pub(super) fn inc(&self, n: u64) {
         self.bar.inc(n);
         let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
+        self.line(done);
+    }
+
+    /// `done` of `len` units done (for work that learns its length as it goes).
+    pub(super) fn set_position(&self, done: u64, len: u64) {
+        self.bar.set_length(len);
+        self.bar.set_position(done);
+        self.len.store(len, Ordering::Relaxed);
+        self.done.store(done, Ordering::Relaxed);
+        self.line(done);
+    }
+
+    /// Prints the progress line when stderr is not a terminal and its interval has passed.
+    fn line(&self, done: u64) {
         let Some(last) = &self.last_line else { return };
         // A poisoned lock only means another thread panicked while printing: skip the line.
         let Ok(mut last) = last.lock() else { return };
@@ -76,19 +90,19 @@ impl Progress {
             return;
         }
         *last = now;
+        let len = self.len.load(Ordering::Relaxed);
         let elapsed = now.duration_since(self.start).as_secs_f64();
-        let left = if done > 0 && done < self.len {
-            let rest = elapsed / done as f64 * (self.len - done) as f64;
+        let left = if done > 0 && done < len {
+            let rest = elapsed / done as f64 * (len - done) as f64;
             format!(", about {rest:.0} s left")
         } else {
             String::new()
         };
         errln!(
-            "{}: {done}/{} {} ({:.0}%), {elapsed:.0} s{left}",
+            "{}: {done}/{len} {} ({:.0}%), {elapsed:.0} s{left}",
             self.what,
-            self.len,
             self.unit,
-            100.0 * done as f64 / self.len.max(1) as f64
+            100.0 * done as f64 / len.max(1) as f64
         );
     }
 

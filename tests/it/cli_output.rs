@@ -345,8 +345,8 @@ fn image_from_stdin() {
 }
 
 /// Long work prints a progress line on stderr when stderr is not a terminal (here every
-/// unit, through the tests' knob; every 5 s in the field): `enroll --from-dir` and
-/// `eval edges`, with and without `--json`, and stdout keeps only the result.
+/// unit, through the tests' knob; every 5 s in the field): `enroll --from-dir`,
+/// `eval edges` and `eval faces`, with and without `--json`, and stdout keeps only the result.
 #[test]
 fn progress_lines_when_stderr_is_not_a_terminal() {
     let dir = tempfile::tempdir().unwrap();
@@ -394,6 +394,31 @@ fn progress_lines_when_stderr_is_not_a_terminal() {
         show(&o)
     );
     assert!(!String::from_utf8_lossy(&o.stdout).contains("eval edges pb:"));
+
+    let mut faces = wg(&[
+        "--json".into(),
+        "eval".into(),
+        "faces".into(),
+        "--dir".into(),
+        s(&repo().join("tests/data/checkpoint")),
+        "--layout".into(),
+        "att".into(),
+        "--protocol".into(),
+        "split:2".into(),
+        "--features".into(),
+        "raw".into(),
+        "--raw-size".into(),
+        "23x28".into(),
+    ]);
+    let o = faces.env("WAVEGATE_PROGRESS_EVERY", "0").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("eval faces: describe: ") && err.contains("(100%)"),
+        "{}",
+        show(&o)
+    );
+    serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("stdout is the JSON alone");
 }
 
 /// Every command that draws a picture with `-o` writes the format the extension names,
