@@ -135,6 +135,33 @@ pub fn read_grey_from_reader(reader: impl Read, name: &str, limits: &Limits) -> 
 /// phone photo comes out upright; an unreadable EXIF block is ignored as cameras write
 /// broken ones, and the image is then returned as stored.
 pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u8>> {
+    let luma = decode_image(bytes, path, limits)?.into_luma8();
+    let (w, h) = luma.dimensions();
+    Plane::from_vec(w as usize, h as usize, luma.into_raw())
+}
+
+/// Reads an image file as 8-bit sRGB, one `[r, g, b]` sample per pixel (grey files give
+/// three equal channels), with the checks and EXIF handling of [`decode_grey`].
+pub fn read_rgb(path: impl AsRef<Path>, limits: &Limits) -> Result<Plane<[u8; 3]>> {
+    let path = path.as_ref();
+    let bytes = read_bytes(path, limits)?;
+    decode_rgb(&bytes, path, limits)
+}
+
+/// Decodes image bytes to 8-bit sRGB (see [`read_rgb`]); `path` is only used in messages.
+pub fn decode_rgb(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<[u8; 3]>> {
+    let rgb = decode_image(bytes, path, limits)?.into_rgb8();
+    let (w, h) = rgb.dimensions();
+    let data = rgb
+        .as_raw()
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    Plane::from_vec(w as usize, h as usize, data)
+}
+
+/// The decoding both [`decode_grey`] and [`decode_rgb`] share: limits, truncation, EXIF.
+fn decode_image(bytes: &[u8], path: &Path, limits: &Limits) -> Result<DynamicImage> {
     let format =
         image::guess_format(bytes).map_err(|_| Error::UnsupportedFormat { path: path.into() })?;
     let decode_error = |e: image::ImageError, width: u32, height: u32| match e {
@@ -186,9 +213,7 @@ pub fn decode_grey(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plane<u
     let mut decoded =
         DynamicImage::from_decoder(decoder).map_err(|e| decode_error(e, width, height))?;
     decoded.apply_orientation(orientation);
-    let luma = decoded.into_luma8();
-    let (w, h) = luma.dimensions();
-    Plane::from_vec(w as usize, h as usize, luma.into_raw())
+    Ok(decoded)
 }
 
 /// True when an end-of-image marker (FF D9) follows the last start-of-scan (FF DA).

@@ -30,6 +30,8 @@ pub enum MethodArg {
     Canny,
     /// Zero-crossings of the Laplacian of Gaussian.
     Log,
+    /// Colour boundaries: CIELAB wavelet gradients, levels 1-4, logistic model fitted on BSDS train.
+    Boundary,
 }
 
 impl From<MethodArg> for Method {
@@ -41,6 +43,7 @@ impl From<MethodArg> for Method {
             MethodArg::Roberts => Method::Roberts,
             MethodArg::Canny => Method::Canny,
             MethodArg::Log => Method::Log,
+            MethodArg::Boundary => Method::Boundary,
         }
     }
 }

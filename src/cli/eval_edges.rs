@@ -9,10 +9,11 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use wavegate::edges::{Method, soft_boundaries};
+use wavegate::edges::boundary::{BoundaryModel, BoundaryOptions};
+use wavegate::edges::{Method, soft_boundaries, soft_boundaries_rgb};
 use wavegate::eval::bsds::dataset::{DatasetItem, Split, evaluate_dataset, list_split, quantize};
 use wavegate::eval::bsds::{BenchmarkOptions, EdgeEvalSummary};
-use wavegate::imageio::{Limits, read_grey};
+use wavegate::imageio::{Limits, read_grey, read_rgb};
 
 use super::edges::MethodArg;
 
@@ -48,7 +49,7 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub split: SplitArg,
 
-    /// Detectors to score (repeat the flag or separate with commas). Default: all six,
+    /// Detectors to score (repeat the flag or separate with commas). Default: all seven,
     /// unless --pb is given.
     #[arg(long = "method", value_name = "M", value_enum, value_delimiter = ',', num_args = 1..)]
     pub methods: Vec<MethodArg>,
@@ -61,6 +62,16 @@ pub struct Args {
     /// Number of thresholds in the sweep, linspace(1/(N+1), 1-1/(N+1), N).
     #[arg(long, value_name = "N", default_value_t = 99)]
     pub thresholds: usize,
+
+    /// Score only the first N images of the split (sorted by id), for quick tuning runs
+    /// [default: all].
+    #[arg(long, value_name = "N")]
+    pub images: Option<usize>,
+
+    /// The boundary detector's model as JSON (the output of `eval fit-boundary --json`, or
+    /// its "model" field) instead of the committed fitted one.
+    #[arg(long, value_name = "FILE")]
+    pub boundary_model: Option<PathBuf>,
 }
 
 /// What one evaluation scores.
@@ -93,13 +104,13 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         );
     }
     let split = Split::from(args.split);
-    let items = list_split(&args.bsds, split).with_context(|| {
-        format!(
-            "reading the {} split of {}",
-            split.name(),
-            args.bsds.display()
-        )
-    })?;
+    let items = split_items(&args.bsds, split, args.images)?;
+    let boundary = match &args.boundary_model {
+        None => BoundaryOptions::default(),
+        Some(path) => BoundaryOptions {
+            model: read_model(path)?,
+        },
+    };
 
     let mut sources = Vec::new();
     if let Some(pb) = &args.pb {
@@ -152,6 +163,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             &chosen,
             |item| match source {
                 Source::Pb(dir) => read_grey(dir.join(format!("{}.png", item.id)), &limits),
+                Source::Detector(Method::Boundary) => {
+                    let rgb = read_rgb(&item.image, &limits)?;
+                    Ok(quantize(&soft_boundaries_rgb(&rgb, &boundary)?))
+                }
                 Source::Detector(m) => {
                     let grey = read_grey(&item.image, &limits)?;
                     Ok(quantize(&soft_boundaries(*m, &grey)?))
@@ -206,6 +221,40 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The images of `split` under `bsds`, only the first `images` when given (`--images`).
+pub(super) fn split_items(
+    bsds: &std::path::Path,
+    split: Split,
+    images: Option<usize>,
+) -> anyhow::Result<Vec<DatasetItem>> {
+    let mut items = list_split(bsds, split)
+        .with_context(|| format!("reading the {} split of {}", split.name(), bsds.display()))?;
+    if let Some(n) = images {
+        if n == 0 {
+            bail!("--images 0: expected at least one image");
+        }
+        items.truncate(n);
+    }
+    Ok(items)
+}
+
+/// A boundary model from JSON: a bare model or a fit report with a "model" field.
+fn read_model(path: &std::path::Path) -> anyhow::Result<BoundaryModel> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the boundary model {}", path.display()))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let model = value.get("model").cloned().unwrap_or(value);
+    let model: BoundaryModel = serde_json::from_value(model).with_context(|| {
+        format!(
+            "{}: expected {{\"bias\": number, \"weights\": [12 numbers]}}",
+            path.display()
+        )
+    })?;
+    model.validate()?;
+    Ok(model)
 }
 
 /// A progress bar on stderr, hidden with --json or when stderr is not a terminal.

@@ -12,6 +12,7 @@ mod edges;
 mod enroll;
 mod eval_edges;
 mod eval_faces;
+mod fit_boundary;
 mod gallery_cmd;
 mod hri;
 mod identify;
@@ -82,6 +83,8 @@ pub enum EvalCommand {
     Edges(eval_edges::Args),
     /// Face recognition protocols: att-5-5, att-open, loo, split:K.
     Faces(eval_faces::Args),
+    /// Fit the colour boundary detector's logistic model on a BSDS500 split (train).
+    FitBoundary(fit_boundary::Args),
 }
 
 #[derive(Debug, Subcommand)]
@@ -111,6 +114,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Predict(a) => predict::run(a, json),
         Command::Eval(EvalCommand::Edges(a)) => eval_edges::run(a, json),
         Command::Eval(EvalCommand::Faces(a)) => eval_faces::run(a, json),
+        Command::Eval(EvalCommand::FitBoundary(a)) => fit_boundary::run(a, json),
         Command::Bench(BenchCommand::Edges(a)) => bench_edges::run(a, json),
         Command::Bench(BenchCommand::Robot(a)) => bench_robot::run(a, json),
         Command::Obstacles(a) => obstacles::run(a, json),

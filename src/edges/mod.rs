@@ -31,7 +31,9 @@ macro_rules! dispatch_avx2 {
     };
 }
 
+pub mod boundary;
 pub mod canny;
+pub mod colour;
 pub mod gaussian;
 pub mod hysteresis;
 pub mod log;
@@ -129,17 +131,21 @@ pub enum Method {
     Canny,
     /// Zero-crossings of the Laplacian of Gaussian.
     Log,
+    /// The colour boundary detector ([`boundary`]): CIELAB wavelet gradients, levels 1-4,
+    /// combined by a logistic model fitted on BSDS500 train (a grey input is read as R = G = B).
+    Boundary,
 }
 
 impl Method {
     /// All methods, in the order reports list them.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Wavelet,
         Method::Sobel,
         Method::Prewitt,
         Method::Roberts,
         Method::Canny,
         Method::Log,
+        Method::Boundary,
     ];
 
     /// The lower-case name used on the command line and in JSON.
@@ -151,6 +157,7 @@ impl Method {
             Method::Roberts => "roberts",
             Method::Canny => "canny",
             Method::Log => "log",
+            Method::Boundary => "boundary",
         }
     }
 }
@@ -193,6 +200,7 @@ pub fn detect(method: Method, input: &Plane<u8>) -> crate::Result<EdgeMap> {
         Method::Roberts => roberts::roberts(input, &roberts::RobertsOptions::default()),
         Method::Canny => canny::canny_edge_map(input, &canny::CannyOptions::default())?,
         Method::Log => log::log_edge_map(input, &log::LogOptions::default())?,
+        Method::Boundary => boundary::boundary_edges(&input.map(|v| [v; 3]), &Default::default())?,
     })
 }
 
@@ -243,19 +251,13 @@ pub fn soft_boundaries(method: Method, input: &Plane<u8>) -> crate::Result<Plane
 /// [`wavelet_edges::WaveletEdgeOptions::boundaries`] preset), and for LoG the zero-crossing strength, already thin — divided by its
 /// `saturation_quantile` among the nonzero pixels (from the 1024-bin histogram of
 /// [`hysteresis::auto_thresholds_with`]) and clamped to 1. A map without any edge is all 0.
+/// The boundary detector's thinned probability is not scaled (see [`soft_boundaries_rgb`]).
 pub fn soft_boundaries_with(
     method: Method,
     input: &Plane<u8>,
     options: &SoftOptions,
 ) -> crate::Result<Plane<f32>> {
-    let q = options.saturation_quantile;
-    if !(q > 0.0 && q <= 1.0) {
-        return Err(crate::Error::Parameter {
-            name: "saturation_quantile",
-            value: q.to_string(),
-            expected: "a fraction in (0, 1]",
-        });
-    }
+    let q = check_quantile(options)?;
     // Natural-image boundaries are coarser than face features: the benchmark scores the
     // wavelet detector with its boundary preset (levels 2-4), which measured ODS 0.579 on
     // BSDS val against 0.523 for the face-oriented default (levels 1-2).
@@ -265,10 +267,53 @@ pub fn soft_boundaries_with(
         }
         _ => detect(method, input)?,
     };
-    let mut thin = match method {
+    let thin = match method {
         Method::Log => map.strength,
+        // Already a probability (see soft_boundaries_rgb).
+        Method::Boundary => return Ok(probability_ridges(&map)),
         _ => nms::non_max_suppression(&map),
     };
+    Ok(scale_soft(thin, q))
+}
+
+/// The thin soft boundary map of the colour boundary detector on a colour image: the
+/// non-maximum suppression of [`boundary::boundary_edges`] (the BSDS benchmark scores it with
+/// the default, fitted model). Its values are the model's boundary probabilities, used as
+/// they are: unlike the other detectors' strengths they are calibrated on the training set,
+/// so one threshold means the same on every image (per-image scaling measured ODS F 0.590
+/// against 0.616 on 40 BSDS train images).
+pub fn soft_boundaries_rgb(
+    rgb: &Plane<[u8; 3]>,
+    boundary: &boundary::BoundaryOptions,
+) -> crate::Result<Plane<f32>> {
+    let map = boundary::boundary_edges(rgb, boundary)?;
+    Ok(probability_ridges(&map))
+}
+
+/// The non-maximum suppression of a probability map, NaN mapped to 0.
+fn probability_ridges(map: &EdgeMap) -> Plane<f32> {
+    let mut thin = nms::non_max_suppression(map);
+    for v in thin.data_mut() {
+        *v = v.clamp(0.0, 1.0).max(0.0);
+    }
+    thin
+}
+
+/// The validated saturation quantile.
+fn check_quantile(options: &SoftOptions) -> crate::Result<f32> {
+    let q = options.saturation_quantile;
+    if !(q > 0.0 && q <= 1.0) {
+        return Err(crate::Error::Parameter {
+            name: "saturation_quantile",
+            value: q.to_string(),
+            expected: "a fraction in (0, 1]",
+        });
+    }
+    Ok(q)
+}
+
+/// Divides a thinned strength by its `q` quantile among the nonzero pixels, clamped to 1.
+fn scale_soft(mut thin: Plane<f32>, q: f32) -> Plane<f32> {
     let scale = hysteresis::auto_thresholds_with(
         &thin,
         &hysteresis::AutoThresholdOptions {
@@ -286,5 +331,5 @@ pub fn soft_boundaries_with(
         // max(0) also maps NaN to 0.
         *v = (*v * inverse).clamp(0.0, 1.0).max(0.0);
     }
-    Ok(thin)
+    thin
 }

@@ -46,6 +46,7 @@
 pub mod assign;
 pub mod correspond;
 pub mod dataset;
+pub mod fit;
 pub mod image;
 pub mod thin;
 
