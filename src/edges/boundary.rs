@@ -49,7 +49,7 @@ pub const TEXTURE_LEVELS: [usize; 2] = [3, 4];
 pub const FEATURES: usize = TERMS + TEXTURE_LEVELS.len();
 /// The texture energy is `min(255, TEXTURE_GAIN × m_L1)` (level-1 lightness gradient
 /// magnitude), rounded to a byte.
-pub const TEXTURE_GAIN: f32 = 4.0;
+pub const TEXTURE_GAIN: f32 = 16.0;
 
 /// A logistic model over the [`FEATURES`] gradient magnitudes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -87,24 +87,24 @@ impl BoundaryModel {
 
 /// The model fitted on BSDS500 train (see the module docs for how to refit it), by
 /// `wavegate eval fit-boundary --bsds BSDS500 --split train --samples 4000 --radius 2 --seed 20261215`:
-/// 200 images, 800000 samples, mean label 0.1138, log loss 0.26176, 7 Newton iterations.
+/// 200 images, 800000 samples, mean label 0.1133, log loss 0.26047, 7 Newton iterations.
 pub const FITTED: BoundaryModel = BoundaryModel {
-    bias: -3.896525,
+    bias: -4.1418486,
     weights: [
-        -0.00014603446,
-        0.0056149196,
-        0.0030060986,
-        0.015416221, //
-        -0.04114328,
-        -0.010574844,
-        -0.009900021,
-        0.09607135, //
-        -0.022670452,
-        -0.013639914,
-        0.013922894,
-        0.07876567, //
-        0.002906274,
-        0.013010242, //
+        0.005447662,
+        0.0072176675,
+        0.0019415821,
+        0.011799171, //
+        -0.04438325,
+        -0.0018049884,
+        -0.0038354094,
+        0.08400558, //
+        -0.020292586,
+        -0.025748681,
+        0.030003296,
+        0.06451321, //
+        0.0020187432,
+        0.013702125, //
     ],
 };
 
