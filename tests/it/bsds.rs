@@ -286,3 +286,55 @@ fn cli_bad_inputs_exit_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("2018.png"));
 }
+
+/// The committed boundary model is what `eval fit-boundary --split train` gives (the fit is
+/// deterministic: fixed seed, results independent of the thread count).
+#[test]
+#[ignore = "refits on the 200 BSDS train images (~20 s in release); run with --ignored"]
+fn committed_boundary_model_is_the_train_fit() {
+    use wavegate::edges::boundary::FITTED;
+    use wavegate::eval::bsds::fit::{BoundaryFitOptions, fit_boundary_model};
+    let items = list_split(&bsds_root(), Split::Train).unwrap();
+    assert_eq!(items.len(), 200, "the full train split");
+    let fit = fit_boundary_model(&items, &BoundaryFitOptions::default(), &|_| {}).unwrap();
+    let close = |a: f32, b: f32| (a - b).abs() <= 1e-5 * a.abs().max(1e-2);
+    assert!(close(fit.model.bias, FITTED.bias), "{:?}", fit.model);
+    for (a, b) in fit.model.weights.iter().zip(FITTED.weights) {
+        assert!(
+            close(*a, b),
+            "refit {:?} vs committed {FITTED:?}",
+            fit.model
+        );
+    }
+}
+
+/// A fit on a few train images already points the same way as the committed one (a cheap
+/// check of its provenance, and that the fitter is not degenerate).
+#[test]
+fn boundary_fit_on_a_train_subset_resembles_the_committed_model() {
+    use wavegate::edges::boundary::FITTED;
+    use wavegate::eval::bsds::fit::{BoundaryFitOptions, fit_boundary_model};
+    let items: Vec<_> = list_split(&bsds_root(), Split::Train)
+        .unwrap()
+        .into_iter()
+        .take(6)
+        .collect();
+    let options = BoundaryFitOptions {
+        samples_per_image: 1500,
+        rounds: 1,
+        ..BoundaryFitOptions::default()
+    };
+    let fit = fit_boundary_model(&items, &options, &|_| {}).unwrap();
+    let dot: f32 = fit
+        .model
+        .weights
+        .iter()
+        .zip(FITTED.weights)
+        .map(|(a, b)| a * b)
+        .sum();
+    let norm = |w: &[f32]| w.iter().map(|v| v * v).sum::<f32>().sqrt();
+    let cosine = dot / (norm(&fit.model.weights) * norm(&FITTED.weights));
+    eprintln!("subset fit {:?}, cosine {cosine}", fit.model);
+    assert!(cosine > 0.5, "cosine {cosine}: {:?}", fit.model);
+    assert!(fit.model.bias < 0.0 && fit.samples == 6 * 1500);
+}
