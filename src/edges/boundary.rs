@@ -1,16 +1,20 @@
 //! The colour boundary detector: undecimated Haar wavelet gradients of the CIELAB channels at
 //! levels 1 to 4, combined by a logistic model fitted on the BSDS500 training split, into the
-//! probability that a pixel lies on an object boundary (as Pb combines its brightness and
-//! colour gradients), with the orientation of the combined gradient for thinning.
+//! probability that a pixel lies on an object boundary (as Pb combines its brightness, colour
+//! and texture gradients), with the orientation of the combined gradient for thinning.
 //!
 //! # What it computes
 //! The image goes to 8-bit CIELAB ([`crate::edges::colour`]). For each channel `c` (L*, a*,
 //! b*) and level `j = 1..=4` of the undecimated Haar transform (boxes of 2, 4, 8 and 16
 //! pixels, the wavelet detector's filters, normalised so that a step of contrast `S` gives
 //! magnitude `S` at every level), the detail pair `g_cj = (cV_j, cH_j)` gives the feature
-//! `m_cj = |g_cj|`. Then
+//! `m_cj = |g_cj|`. Two more features measure a texture gradient: the texture energy
+//! `E = min(255, TEXTURE_GAIN × m_L1)` (a byte plane: fine lightness detail, saturating) gets
+//! the same Haar gradient at [`TEXTURE_LEVELS`] 3 and 4, whose magnitudes are features 12 and
+//! 13 (a boundary between a textured and a smooth region, which Pb finds with its texton
+//! histograms). Then
 //!
-//! * `strength = σ(bias + Σ w_cj m_cj)` with `σ(t) = 1 / (1 + e^(−t))`, the boundary
+//! * `strength = σ(bias + Σ_k w_k f_k)` over the features `f_k` with `σ(t) = 1 / (1 + e^(−t))`, the boundary
 //!   probability of the fitted model ([`BoundaryModel`]);
 //! * the orientation is the principal direction of the tensor `Σ w_cj g_cj g_cjᵀ / m_cj`
 //!   (Di Zenzo's colour gradient, each term weighted as it counts in the strength), and
