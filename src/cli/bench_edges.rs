@@ -331,6 +331,28 @@ fn cases<'a>(input: &'a Plane<u8>, input_f32: &'a Plane<f32>) -> anyhow::Result<
         }),
     });
 
+    // The colour boundary detector on the grey input as R = G = B: the same work per pixel
+    // as a colour photograph (every channel's bands are computed whatever their values).
+    let rgb: Plane<[u8; 3]> = Plane::from_fn(input.width(), input.height(), |x, y| {
+        let v = input.get(x, y);
+        [v, v, v]
+    });
+    let options = wavegate::edges::boundary::BoundaryOptions::default();
+    let (mut ws, mut map) = (
+        wavegate::edges::boundary::BoundaryWorkspace::new(),
+        EdgeMap::new(0, 0),
+    );
+    out.push(Case {
+        name: "boundary",
+        table: Table::Detectors,
+        paper: "colour wavelet boundaries (fitted on BSDS train)",
+        run: Box::new(move || {
+            wavegate::edges::boundary::boundary_edges_into(&rgb, &options, &mut ws, &mut map)?;
+            black_box(&map);
+            Ok(())
+        }),
+    });
+
     let options = WaveletEdgeOptions::default();
     let (mut ws, mut map) = (WaveletEdgeWorkspace::new(), EdgeMap::new(0, 0));
     out.push(Case {
@@ -517,6 +539,7 @@ fn print_tables(
                 "roberts",
                 "wavelet",
                 "wavelet-binary",
+                "boundary",
             ][..],
         ),
         (

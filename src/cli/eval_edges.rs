@@ -252,8 +252,9 @@ fn read_model(path: &std::path::Path) -> anyhow::Result<BoundaryModel> {
     let model = value.get("model").cloned().unwrap_or(value);
     let model: BoundaryModel = serde_json::from_value(model).with_context(|| {
         format!(
-            "{}: expected {{\"bias\": number, \"weights\": [12 numbers]}}",
-            path.display()
+            "{}: expected {{\"bias\": number, \"weights\": [{} numbers]}}",
+            path.display(),
+            wavegate::edges::boundary::FEATURES
         )
     })?;
     model.validate()?;

@@ -559,12 +559,13 @@ fn wavelet_bad_input_and_levels() {
 // ---------------------------------------------------------------- bench edges
 
 /// Issue 2's names, in its order.
-const BENCH_NAMES: [&str; 14] = [
+const BENCH_NAMES: [&str; 15] = [
     "sobel",
     "prewitt",
     "roberts",
     "canny",
     "log",
+    "boundary",
     "wavelet",
     "wavelet-binary",
     "lwt-lazy",
