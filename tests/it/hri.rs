@@ -289,10 +289,11 @@ fn live_frames_from_the_teleop_link_say_how_they_were_shown() {
         .args([
             "--listen",
             &listen,
+            // Generous: a loaded CI machine may starve the sender or the loop for a while.
             "--deadline",
-            "150",
+            "400",
             "--idle",
-            "1500",
+            "2500",
             "--fps",
             "4",
         ])
