@@ -14,11 +14,11 @@ use wavegate::eval::biometric::faces::{
 };
 use wavegate::eval::biometric::write_det_png;
 use wavegate::face::{
-    Acquisition, AugmentOptions, FacePipeline, FeatureOptions, LineEdgeMap, NormalisedFace,
-    PipelineOptions, enrolment_features, feature_layout, features, line_edge_map, line_similarity,
+    Acquisition, AugmentOptions, FacePipeline, LineEdgeMap, NormalisedFace, PipelineOptions,
+    enrolment_features, features, line_edge_map, line_similarity,
 };
 use wavegate::imageio::Limits;
-use wavegate::subspace::{ChannelSpec, Projection, SubspaceOptions, Whitening};
+use wavegate::subspace::{Projection, SubspaceOptions, Whitening};
 
 /// Which matcher compares probes with the gallery.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -179,18 +179,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 FeaturesArg::Face => {
                     let pipeline_options = PipelineOptions::default();
                     // one projection per feature channel, as the gallery fits it
-                    options.channels = feature_layout(
+                    options.channels = wavegate::gallery::fit_channels(
                         pipeline_options.crop.width,
                         pipeline_options.crop.height,
-                        &FeatureOptions::default(),
-                    )
-                    .channels()
-                    .into_iter()
-                    .map(|c| ChannelSpec {
-                        len: c.len,
-                        weight: c.weight,
-                    })
-                    .collect();
+                    );
                     let mut pipeline = FacePipeline::new(pipeline_options)?;
                     // enrolled images also give their mirrored and shifted copies
                     describe_all_augmented(

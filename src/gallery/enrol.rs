@@ -533,14 +533,7 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
     // One projection per feature channel (orientation, LBP), cosines averaged.
     let mut subspace = subspace.clone();
     if let Some((w, h)) = crop_dims {
-        subspace.channels = feature_layout(w, h, &FeatureOptions::default())
-            .channels()
-            .into_iter()
-            .map(|c| ChannelSpec {
-                len: c.len,
-                weight: c.weight,
-            })
-            .collect();
+        subspace.channels = fit_channels(w, h);
     }
     let subspace = &subspace;
     if samples.len() == 1 {
@@ -631,4 +624,17 @@ fn rebuild(working: &Working, header: &Header<'_>, subspace: &SubspaceOptions) -
         staff: working.len(),
         images,
     })
+}
+
+/// The projections a gallery fits for face crops of `width × height`: one PCA→LDA per
+/// feature channel (edge orientation, LBP), with the channels' fusion weights.
+pub fn fit_channels(width: usize, height: usize) -> Vec<ChannelSpec> {
+    feature_layout(width, height, &FeatureOptions::default())
+        .channels()
+        .into_iter()
+        .map(|c| ChannelSpec {
+            len: c.len,
+            weight: c.weight,
+        })
+        .collect()
 }

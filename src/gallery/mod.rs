@@ -51,7 +51,8 @@ pub use clock::now_rfc3339;
 pub use codec::StoredCrop;
 pub use enrol::{
     AcceptedImage, AddedImages, ChangeReport, EnrolOptions, PersonEnrolment, Prepared, ProbeImage,
-    SkippedImage, enrol, prepare_image, probe_image_from_bytes, read_image, refit, remove,
+    SkippedImage, enrol, fit_channels, prepare_image, probe_image_from_bytes, read_image, refit,
+    remove,
 };
 pub use geometry::{CropSize, MAX_ASPECT_RATIO, MAX_SCALE};
 pub use integrity::{GENERATED_KEY_BYTES, KEY_ENV, Key, MIN_KEY_BYTES, sha256_hex};
