@@ -110,36 +110,33 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
 /// Median milliseconds of (decode + detect) and (decode + whole face chain + features), by
 /// the thread's CPU time (the wall clock where there is none).
 fn time_runs(path: &std::path::Path, options: DetectOptions, n: u32) -> anyhow::Result<(f64, f64)> {
-    let origin = std::time::Instant::now();
-    let now = || {
-        wavegate::eval::clock::thread_cpu_seconds()
-            .unwrap_or_else(|| origin.elapsed().as_secs_f64())
-    };
+    use super::bench_edges::{Clock, time_run};
     use wavegate::face::{Acquisition, FacePipeline, PipelineOptions, features};
+    let clock = if wavegate::eval::clock::thread_cpu_seconds().is_some() {
+        Clock::Cpu
+    } else {
+        Clock::Wall
+    };
     let mut detector = FaceDetector::new(options)?;
     let mut pipeline = FacePipeline::new(PipelineOptions {
         detect: options,
         ..PipelineOptions::default()
     })?;
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let mut a = Vec::new();
-    let mut b = Vec::new();
-    for _ in 0..n {
-        let t = now();
+    let mut detect = || {
         let frame = read_grey(path, &Limits::default())?;
         std::hint::black_box(detector.detect(&frame)?);
-        a.push((now() - t) * 1e3);
-        let t = now();
+        Ok(())
+    };
+    let a = time_run("detect", &mut detect, 0, n as usize, clock)?;
+    let mut chain = || {
         let frame = read_grey(path, &Limits::default())?;
         if let Some(face) = pipeline.normalise(&frame, Acquisition::Frame)? {
             std::hint::black_box(features(&face));
         }
-        b.push((now() - t) * 1e3);
-    }
-    Ok((median(a), median(b)))
+        Ok(())
+    };
+    let b = time_run("chain", &mut chain, 0, n as usize, clock)?;
+    Ok((a.median_ms, b.median_ms))
 }
 
 fn draw(
