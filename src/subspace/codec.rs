@@ -110,21 +110,12 @@ fn validate(m: &SubspaceModel) -> Result<()> {
             m.input_dim, m.output_dim
         )));
     }
-    let values = m
-        .channels
-        .iter()
-        .try_fold(0usize, |acc, c| {
-            c.input_len
-                .checked_mul(c.output_len)
-                .and_then(|v| v.checked_add(acc))
-        })
-        .filter(|&v| v <= MAX_VALUES)
-        .ok_or_else(|| {
-            corrupt(format!(
-                "subspace model of {} × {} is over the limit of {MAX_VALUES} values",
-                m.input_dim, m.output_dim
-            ))
-        })?;
+    let values = matrix_values(&m.channels).ok_or_else(|| {
+        corrupt(format!(
+            "subspace model of {} × {} is over the limit of {MAX_VALUES} values",
+            m.input_dim, m.output_dim
+        ))
+    })?;
     if m.mean.len() != m.input_dim || m.matrix.len() != values {
         return Err(corrupt(format!(
             "subspace model sizes disagree: mean {} (expected {}), matrix {} (expected {values})",
@@ -259,19 +250,11 @@ pub(super) fn decode(b: &[u8]) -> Result<SubspaceModel> {
         }
         channels
     };
-    let matrix_values = channels
-        .iter()
-        .try_fold(0usize, |acc, c| {
-            c.input_len
-                .checked_mul(c.output_len)
-                .and_then(|v| v.checked_add(acc))
-        })
-        .filter(|&v| v <= MAX_VALUES)
-        .ok_or_else(|| {
-            corrupt(format!(
-                "dimensions {input_dim} × {output_dim} are too large"
-            ))
-        })?;
+    let matrix_values = matrix_values(&channels).ok_or_else(|| {
+        corrupt(format!(
+            "dimensions {input_dim} × {output_dim} are too large"
+        ))
+    })?;
     let values = matrix_values.checked_add(input_dim).ok_or_else(|| {
         corrupt(format!(
             "dimensions {input_dim} × {output_dim} are too large"
@@ -302,4 +285,17 @@ pub(super) fn decode(b: &[u8]) -> Result<SubspaceModel> {
     };
     validate(&m)?;
     Ok(m)
+}
+
+/// Values of the channels' projection blocks together (`Σ input × output`), or `None` when
+/// the sum overflows or is over [`MAX_VALUES`].
+fn matrix_values(channels: &[Channel]) -> Option<usize> {
+    channels
+        .iter()
+        .try_fold(0usize, |acc, c| {
+            c.input_len
+                .checked_mul(c.output_len)
+                .and_then(|v| v.checked_add(acc))
+        })
+        .filter(|&v| v <= MAX_VALUES)
 }
