@@ -64,12 +64,10 @@ fn main() -> ExitCode {
         }
     };
     let json = args.json;
-    let result = cli::check(&args)
-        .and_then(|()| cli::run(args))
-        .and_then(|code| {
-            cli::out::finish()?;
-            Ok(code)
-        });
+    let result = cli::run(args).and_then(|code| {
+        cli::out::finish()?;
+        Ok(code)
+    });
     match result {
         Ok(code) => code,
         Err(err) => {

@@ -103,8 +103,9 @@ pub enum BenchCommand {
     Detect(bench_detect::Args),
 }
 
-/// Runs the parsed command; `Err` means exit code 2.
+/// Runs the parsed command after [`check`]; `Err` means exit code 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    check(&cli)?;
     let json = cli.json;
     match cli.command {
         Command::Verify(a) => verify::run(a, json),
@@ -131,8 +132,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 /// The argument checks that need no file, socket or gallery: a bad value fails here, before
-/// any I/O, with the same message as when the command itself meets it. `main` calls it
-/// between clap and [`run`]; the `cli_args` fuzz target drives it after clap.
+/// any I/O, with the same message as when the command itself meets it. [`run`] calls it
+/// first; the `cli_args` fuzz target drives it after clap.
 pub fn check(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Verify(a) => {

@@ -351,7 +351,6 @@ pub(super) fn check(args: &Args, json: bool) -> anyhow::Result<()> {
 
 /// Runs `wavegate obstacles`.
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
-    check(&args, json)?;
     match &args.image {
         Some(image) => single(&args, image, json),
         None => sequence(&args),
