@@ -4,9 +4,9 @@
 use std::path::Path;
 
 use anyhow::Context;
-use image::{DynamicImage, ImageFormat};
+use image::ImageFormat;
 use wavegate::Plane;
-use wavegate::imageio::{from_gray_image, to_gray_image, write_png_grey, write_png_rgb};
+use wavegate::imageio::{to_gray_image, write_png_grey, write_png_rgb};
 
 /// True when `-o -` asks for the picture on stdout.
 pub(super) fn on_stdout(out: &Path) -> bool {
@@ -51,19 +51,28 @@ fn format_of(out: &Path) -> anyhow::Result<ImageFormat> {
         })
 }
 
-/// Writes a grey picture (see [`write_picture`]).
+/// Writes a grey picture (see [`write_rgb`] for the formats).
 pub(super) fn write_grey(picture: &Plane<u8>, out: &Path) -> anyhow::Result<()> {
-    write_picture(&DynamicImage::ImageLuma8(to_gray_image(picture)), out)
-}
-
-/// Writes a colour picture (see [`write_picture`]).
-pub(super) fn write_rgb(picture: &image::RgbImage, out: &Path) -> anyhow::Result<()> {
-    write_picture(&DynamicImage::ImageRgb8(picture.clone()), out)
+    if !on_stdout(out) && format_of(out)? == ImageFormat::Png {
+        return Ok(write_png_grey(out, picture)?);
+    }
+    write_encoded(&to_gray_image(picture), out)
 }
 
 /// Writes `picture` in the format `out`'s extension names (PNG, JPEG, BMP, TIFF, GIF,
 /// PGM/PPM), or as PNG on stdout for `-`; any other extension is refused before writing.
-pub(super) fn write_picture(picture: &DynamicImage, out: &Path) -> anyhow::Result<()> {
+pub(super) fn write_rgb(picture: &image::RgbImage, out: &Path) -> anyhow::Result<()> {
+    if !on_stdout(out) && format_of(out)? == ImageFormat::Png {
+        return Ok(write_png_rgb(out, picture)?);
+    }
+    write_encoded(picture, out)
+}
+
+/// The formats other than a PNG file: PNG on stdout for `-`, else the extension's format.
+fn write_encoded<P>(picture: &image::ImageBuffer<P, Vec<u8>>, out: &Path) -> anyhow::Result<()>
+where
+    P: image::PixelWithColorType<Subpixel = u8>,
+{
     if on_stdout(out) {
         let mut bytes = Vec::new();
         picture
@@ -72,14 +81,7 @@ pub(super) fn write_picture(picture: &DynamicImage, out: &Path) -> anyhow::Resul
         std::io::Write::write_all(&mut super::out::stdout(), &bytes)?;
         return Ok(());
     }
-    match (format_of(out)?, picture) {
-        (ImageFormat::Png, DynamicImage::ImageLuma8(grey)) => {
-            write_png_grey(out, &from_gray_image(grey))?
-        }
-        (ImageFormat::Png, DynamicImage::ImageRgb8(rgb)) => write_png_rgb(out, rgb)?,
-        (f, _) => picture
-            .save_with_format(out, f)
-            .with_context(|| format!("writing {}", out.display()))?,
-    }
-    Ok(())
+    picture
+        .save_with_format(out, format_of(out)?)
+        .with_context(|| format!("writing {}", out.display()))
 }
