@@ -223,6 +223,17 @@ pub struct IdentifyOutcome {
     pub image_sha256: String,
 }
 
+impl IdentifyOutcome {
+    /// The enrolled person this outcome identified: the first candidate when it passes the
+    /// threshold, else `None`. Unlike `candidates.first()` or `best`, which name the nearest
+    /// person whatever the score, this is the only value that may be acted on as a match.
+    pub fn identified(&self) -> Option<&Candidate> {
+        self.candidates
+            .first()
+            .filter(|c| c.passes && self.decision == IdentifyDecision::Identified)
+    }
+}
+
 fn reason_text<S: Serializer>(
     r: &Option<RejectReason>,
     s: S,

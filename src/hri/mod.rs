@@ -294,7 +294,9 @@ impl Hri {
         let probe = Probe::frame(frame, &self.source);
         let top = NonZeroUsize::MIN;
         let raw = self.checkpoint.identify_unrecorded(&probe, top)?;
-        let vote = raw.candidates.first().map(|c| Vote {
+        // Only a match that passes the threshold votes: the nearest enrolled person of a
+        // stranger's face is not a sighting of them.
+        let vote = raw.identified().map(|c| Vote {
             staff_id: c.staff_id.clone(),
             score: c.score,
         });
@@ -322,7 +324,7 @@ impl Hri {
             person,
             frame_identity: FrameIdentity {
                 decision: raw.decision,
-                staff_id: raw.candidates.first().map(|c| c.staff_id.clone()),
+                staff_id: raw.identified().map(|c| c.staff_id.clone()),
                 score: raw.best.as_ref().map(|b| b.score),
                 reason: raw.reason,
             },

@@ -27,8 +27,13 @@ fn yale(name: &str) -> PathBuf {
 
 /// A whole-frame gallery of four Yale subjects (four images each) at a target FMR of 5 %.
 fn gallery(dir: &Path) -> PathBuf {
+    gallery_of(dir, &["02", "05", "07", "09"])
+}
+
+/// A whole-frame gallery of the Yale `subjects` (four images each) at a target FMR of 5 %.
+fn gallery_of(dir: &Path, subjects: &[&str]) -> PathBuf {
     let g = dir.join("staff");
-    for s in ["02", "05", "07", "09"] {
+    for &s in subjects {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_wavegate"));
         cmd.env("WAVEGATE_KEY", KEY)
             .args(["enroll", "--fmr", "0.05", "--gallery"])
@@ -51,7 +56,7 @@ fn gallery(dir: &Path) -> PathBuf {
 /// a moving position in frames 2..=9 (its face rows flattened to the background grey in frame 6, as after a burst of
 /// lost packets), and a bright block whose left edge approaches the robot at (80, 440).
 fn sequence(dir: &Path) -> PathBuf {
-    let face = read_grey(yale("subject02.surprised"), &Limits::default()).unwrap();
+    let face = read_grey(yale("subject02.noglasses"), &Limits::default()).unwrap();
     let frames = dir.join("frames");
     std::fs::create_dir_all(&frames).unwrap();
     for k in 0..FRAMES {
@@ -220,6 +225,121 @@ fn a_staff_member_walks_in_and_out_while_an_obstacle_approaches() {
         let p = pictures.join(format!("hri_{k:05}.png"));
         let img = read_grey(&p, &Limits::default()).unwrap();
         assert_eq!(img.dims(), (W, H), "{}", p.display());
+    }
+}
+
+/// Frames of a 640×480 scene with the Yale frame `subjectNN.condition` pasted at (200, 0), one
+/// per `(subject, condition)`, in order.
+fn walk_past(dir: &Path, faces: &[(&str, &str)]) -> PathBuf {
+    let frames = dir.join("walk");
+    std::fs::create_dir_all(&frames).unwrap();
+    for (k, (subject, condition)) in faces.iter().enumerate() {
+        let face = read_grey(
+            yale(&format!("subject{subject}.{condition}")),
+            &Limits::default(),
+        )
+        .unwrap();
+        let mut f = Plane::filled(W, H, 40u8);
+        for y in 0..face.height() {
+            for x in 0..face.width() {
+                f.set(200 + x, y, face.get(x, y));
+            }
+        }
+        write_png_grey(frames.join(format!("f{k:03}.png")), &f).unwrap();
+    }
+    frames
+}
+
+/// Runs `hri --json` over the `faces` walking past a gallery of the Yale `staff`; returns the
+/// JSON line of each frame and the audit records.
+fn walk(
+    staff: &[&str],
+    faces: &[(&str, &str)],
+) -> (Vec<serde_json::Value>, Vec<serde_json::Value>) {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = gallery_of(tmp.path(), staff);
+    let frames = walk_past(tmp.path(), faces);
+    let audit = tmp.path().join("audit.log");
+    let out = hri(&g, &frames, &audit, &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let parse = |l: &str| serde_json::from_str::<serde_json::Value>(l).expect("JSON lines");
+    let lines: Vec<_> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(parse)
+        .collect();
+    assert_eq!(lines.len(), faces.len());
+    let log = std::fs::read_to_string(&audit).unwrap();
+    (lines, log.lines().map(parse).collect())
+}
+
+/// Four people who are not enrolled, four Yale frames each.
+fn strangers() -> Vec<(&'static str, &'static str)> {
+    let mut faces = Vec::new();
+    for stranger in ["03", "04", "06", "08"] {
+        for condition in ["glasses", "noglasses", "surprised", "wink"] {
+            faces.push((stranger, condition));
+        }
+    }
+    faces
+}
+
+/// The frame number of an audit record written by the HRI loop (`hri frame N`).
+fn audit_frame(record: &serde_json::Value) -> usize {
+    let image = record["image"].as_str().unwrap();
+    image.trim_start_matches("hri frame ").parse().unwrap()
+}
+
+/// Issue 15, item 1 (b): the README's own example gallery (yale02 alone) and four people who
+/// are not enrolled walking past. Before the fix every frame voted for its nearest enrolled
+/// person, whatever its score, and 14 of 16 frames named yale02.
+#[test]
+fn strangers_walking_past_a_one_person_gallery_are_nobody() {
+    let faces = strangers();
+    let (lines, audit) = walk(&["02"], &faces);
+    for (k, l) in lines.iter().enumerate() {
+        assert!(l["person"].is_null(), "frame {k} names a stranger: {l}");
+        assert!(l["frame_identity"]["staff_id"].is_null(), "frame {k}: {l}");
+    }
+    // The faces were seen and scored: the test is not passing for want of a face.
+    let scored = lines
+        .iter()
+        .filter(|l| l["frame_identity"]["score"].is_number());
+    assert!(scored.count() >= 12, "{lines:?}");
+    assert!(
+        audit.iter().all(|r| r["decision"] == "unknown"),
+        "{audit:?}"
+    );
+}
+
+/// Issue 15, item 1 (a): a staff member, then strangers. The staff member's votes leave the
+/// default window (5 frames, 3 votes) after at most window − votes = 2 frames; from then on
+/// nobody is named and no audit line says `identified`.
+#[test]
+fn strangers_after_a_staff_member_are_never_named() {
+    let staff = ["glasses", "noglasses", "wink", "centerlight", "rightlight"];
+    let mut faces: Vec<(&str, &str)> = staff.iter().map(|&c| ("02", c)).collect();
+    let first_stranger = faces.len();
+    faces.extend(strangers());
+    let (lines, audit) = walk(&["02", "05", "07", "09"], &faces);
+    let grace = 5 - 3;
+    assert_eq!(lines[first_stranger - 1]["person"]["staff_id"], "yale02");
+    for (k, l) in lines.iter().enumerate().skip(first_stranger) {
+        let own = &l["frame_identity"];
+        if own["decision"] == "unknown" {
+            assert!(own["staff_id"].is_null(), "frame {k}: {own}");
+        }
+        if k >= first_stranger + grace {
+            assert!(l["person"].is_null(), "frame {k} names a stranger: {l}");
+        }
+    }
+    for r in &audit {
+        if audit_frame(r) >= first_stranger + grace {
+            assert_ne!(r["decision"], "identified", "{r}");
+        }
     }
 }
 
