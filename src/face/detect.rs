@@ -1,5 +1,5 @@
 //! Face detection in a whole frame with the bundled SeetaFace funnel cascade (our evaluator
-//! of it, [`super::funnel`]).
+//! of it, `face::funnel`).
 //!
 //! The cascade scans 40 px windows over an image pyramid that starts at the frame's own
 //! scale, so faces under 40 px are never found and every size above is searched. We bound
