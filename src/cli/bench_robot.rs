@@ -11,7 +11,7 @@ use anyhow::Context;
 use wavegate::edges::EdgeMap;
 use wavegate::edges::wavelet_edges::{WaveletEdgeWorkspace, wavelet_edges_into};
 use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
-use wavegate::hri::{Hri, HriOptions, Shown};
+use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
 use wavegate::robot::distance::{DistanceField, DistanceWorkspace, distance_transform_into};
@@ -189,7 +189,7 @@ fn time_hri(
     let mut hri = Hri::new(checkpoint, footprint, w, h, &HriOptions::default())?;
     let mut index = 0u64;
     let mut run = || {
-        let out = hri.step(frame, index, Shown::Real)?;
+        let out = hri.step(frame, FrameInfo::recorded(index, 30.0))?;
         index += 1;
         black_box(out);
         Ok(())

@@ -12,11 +12,13 @@ use super::out::errln;
 use anyhow::{Context, bail};
 use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
 use wavegate::hri::annotate::annotate;
-use wavegate::hri::{Hri, HriFrame, HriOptions, Shown};
+use wavegate::hri::link::LinkState;
+use wavegate::hri::{FrameInfo, Hri, HriFrame, HriOptions};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_rgb};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::robot::footprint::{Footprint, Point};
+use wavegate::teleop::FrameKind;
 use wavegate::teleop::{BackgroundReceiver, JitterOptions, ReceiverOptions};
 
 use super::verify::resolve_key;
@@ -114,13 +116,8 @@ struct Run {
 
 impl Run {
     /// One frame; `false` when stdout was closed (stop quietly).
-    fn frame(
-        &mut self,
-        frame: &Plane<u8>,
-        index: u64,
-        shown: Shown,
-        lines: usize,
-    ) -> anyhow::Result<bool> {
+    fn frame(&mut self, frame: &Plane<u8>, info: FrameInfo) -> anyhow::Result<bool> {
+        let index = info.index;
         if self.hri.is_none() {
             let Some(checkpoint) = self.checkpoint.take() else {
                 bail!("internal: the HRI loop lost its checkpoint");
@@ -132,7 +129,7 @@ impl Run {
             bail!("internal: the HRI loop was not set up");
         };
         let out = hri
-            .step_concealed(frame, index, shown, lines)
+            .step(frame, info)
             .with_context(|| format!("frame {index}"))?;
         if let Some(dir) = &self.out {
             let img = annotate(frame, hri.obstacle_mask(), hri.obstacle_step(), &out);
@@ -159,9 +156,9 @@ fn text(out: &HriFrame) -> String {
         None => "nobody".to_string(),
     };
     let shown = match out.shown {
-        Shown::Real => "real".to_string(),
-        Shown::Concealed => format!("concealed {} lines", out.concealed_lines),
-        Shown::Predicted => "predicted".to_string(),
+        FrameKind::Real => "real".to_string(),
+        FrameKind::Concealed { lines } => format!("concealed {lines} lines"),
+        FrameKind::Predicted => format!("predicted, link {}", link_name(out)),
     };
     let clearance = out
         .clearance
@@ -170,6 +167,14 @@ fn text(out: &HriFrame) -> String {
         "frame {} [{shown}]: {who}; clearance {clearance}; force {:.3} ({:+.3}, {:+.3}); {:.1} ms",
         out.frame, out.force.magnitude, out.force.fx, out.force.fy, out.ms
     )
+}
+
+fn link_name(out: &HriFrame) -> &'static str {
+    match out.link {
+        LinkState::Up => "up",
+        LinkState::Predicting => "predicting",
+        LinkState::Lost => "lost",
+    }
 }
 
 /// The checks of the options that need no frame, gallery or socket.
@@ -235,7 +240,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.frames {
         let frames = read_grey_sequence(dir, &Limits::default(), 1)?;
         for (k, frame) in frames.iter().enumerate() {
-            if run.frames >= limit || !run.frame(frame, k as u64, Shown::Real, 0)? {
+            let info = FrameInfo::recorded(k as u64, f64::from(args.fps));
+            if run.frames >= limit || !run.frame(frame, info)? {
                 break;
             }
         }
@@ -266,8 +272,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 break;
             };
             missed += live.missed;
-            let (kind, lines) = Shown::from_kind(live.kind);
-            if !run.frame(&live.frame, live.index, kind, lines)? {
+            // TODO(merge): the frame's time from its RTP timestamp, once LiveFrame has it.
+            let info = FrameInfo {
+                kind: live.kind,
+                ..FrameInfo::recorded(live.index, f64::from(args.fps))
+            };
+            if !run.frame(&live.frame, info)? {
                 break;
             }
         }

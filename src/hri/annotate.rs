@@ -9,10 +9,12 @@ use imageproc::drawing::{draw_hollow_rect_mut, draw_line_segment_mut};
 use imageproc::rect::Rect;
 
 use crate::font::{draw_text, text_width};
-use crate::hri::{HriFrame, Shown};
+use crate::hri::HriFrame;
+use crate::hri::link::LinkState;
 use crate::plane::Plane;
 use crate::robot::picture::{draw_footprint, draw_force_arrow};
 use crate::robot::step::ObstacleStep;
+use crate::teleop::FrameKind;
 
 const EDGE: Rgb<u8> = Rgb([230, 40, 40]);
 const KNOWN: Rgb<u8> = Rgb([40, 220, 60]);
@@ -100,10 +102,11 @@ pub fn annotate(
 }
 
 fn draw_status(img: &mut RgbImage, out: &HriFrame) {
-    let shown = match out.shown {
-        Shown::Real => "REAL".to_string(),
-        Shown::Concealed => format!("CONCEALED {} LINES", out.concealed_lines),
-        Shown::Predicted => "PREDICTED".to_string(),
+    let shown = match (out.shown, out.link) {
+        (FrameKind::Real, _) => "REAL".to_string(),
+        (FrameKind::Concealed { lines }, _) => format!("CONCEALED {lines} LINES"),
+        (FrameKind::Predicted, LinkState::Lost) => "PREDICTED, LINK LOST".to_string(),
+        (FrameKind::Predicted, _) => "PREDICTED".to_string(),
     };
     let clearance = out
         .clearance
@@ -120,7 +123,7 @@ fn draw_status(img: &mut RgbImage, out: &HriFrame) {
             img.put_pixel(x, y, STATUS_BG);
         }
     }
-    let colour = if out.shown == Shown::Real {
+    let colour = if out.shown == FrameKind::Real {
         STATUS
     } else {
         SHOWN_NOT_REAL

@@ -7,7 +7,7 @@
 //!    measures ([`ObstacleStep::from_edge_map_into`]): mask → exact distance transform →
 //!    clearance, scan → force. When the source is the teleoperation link, the frame was
 //!    already completed by the receiver's predictor (real, concealed or predicted: see
-//!    [`Shown`]); the predictor keeps its own approximation pyramid of the frames it saw.
+//!    [`FrameKind`]); the predictor keeps its own approximation pyramid of the frames it saw.
 //! 2. **Who stands in front.** The face pipeline of the [`Checkpoint`] detects the largest
 //!    face of the frame and scores it against the gallery
 //!    ([`Checkpoint::identify_unrecorded`]); that per-frame answer is smoothed over the last
@@ -16,14 +16,20 @@
 //!    ([`Checkpoint::record_identify`]; with [`crate::AuditPolicy::ChangesOnly`] the log
 //!    gets a line only when the smoothed answer changes).
 //! 3. **The force**, smoothed over frames and rate-limited by a One-Euro filter
-//!    ([`ForceFilter`]).
+//!    ([`ForceFilter`]) whose time step is measured from the frames' times
+//!    ([`FrameInfo::time`]), so frames skipped by a slow loop or lost on the link count.
+//!
+//! A **predicted** frame (nothing of it arrived) is shown but decides nothing: it neither
+//! votes for a person nor is recorded in the audit log, and its obstacles are not measured;
+//! the force holds the last measured one, then falls to zero while the link is lost
+//! ([`link`]).
 //!
 //! The gallery must have been enrolled from whole frames: a cropped-mode gallery expects
 //! face crops and would treat the whole camera frame as one.
 //!
 //! ```no_run
 //! # fn main() -> wavegate::Result<()> {
-//! use wavegate::hri::{Hri, HriOptions, Shown};
+//! use wavegate::hri::{FrameInfo, Hri, HriOptions};
 //! use wavegate::robot::footprint::{Footprint, Point};
 //! use wavegate::{AuditPolicy, Checkpoint, CheckpointOptions, Gallery, Key};
 //!
@@ -33,16 +39,17 @@
 //! let robot = Footprint::Circle { centre: Point::new(320.0, 440.0), radius: 30.0 };
 //! let mut hri = Hri::new(checkpoint, &robot, 640, 480, &HriOptions::default())?;
 //! let frame = wavegate::imageio::read_grey("frame000.png", &Default::default())?;
-//! let out = hri.step(&frame, 0, Shown::Real)?;
+//! let out = hri.step(&frame, FrameInfo::recorded(0, 30.0))?;
 //! println!("{:?} force {:.2}", out.person.map(|p| p.name), out.force.magnitude);
 //! # Ok(()) }
 //! ```
 
 pub mod annotate;
 pub mod identity;
+pub mod link;
 
 use std::num::NonZeroUsize;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
@@ -63,6 +70,7 @@ use crate::robot::smoothing::{ForceFilter, SmoothingOptions};
 use crate::robot::step::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 use crate::teleop::FrameKind;
 use identity::{IdentityOptions, IdentitySmoother, Observation, Vote};
+use link::{LinkGuard, LinkLossOptions, LinkState};
 
 /// Every setting of the HRI loop.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,7 +81,10 @@ pub struct HriOptions {
     pub smoothing: SmoothingOptions,
     /// The identity's smoothing over frames.
     pub identity: IdentityOptions,
-    /// Seconds between frames (the force filter's time step). Default 1/30.
+    /// What the force does while frames are predicted (see [`link`]).
+    pub link_loss: LinkLossOptions,
+    /// Nominal seconds between frames: the force filter's time step on the first frame, or
+    /// when a frame's time does not advance on the last one. Default 1/30.
     pub frame_interval: f32,
 }
 
@@ -83,32 +94,49 @@ impl Default for HriOptions {
             obstacles: ObstacleStepOptions::default(),
             smoothing: SmoothingOptions::default(),
             identity: IdentityOptions::default(),
+            link_loss: LinkLossOptions::default(),
             frame_interval: 1.0 / 30.0,
         }
     }
 }
 
-/// Which frame the operator was shown.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Shown {
-    /// The frame as the camera took it (every pixel arrived).
-    Real,
-    /// Some lines were lost or late on the link and were filled in.
-    Concealed,
-    /// Nothing of the frame arrived: the whole frame is a prediction.
-    Predicted,
+/// One frame as it reaches the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameInfo {
+    /// Frame number: names the frame in the output and in the audit log (`hri frame N`).
+    pub index: u64,
+    /// How the frame was made: real, concealed (lines filled in) or predicted.
+    pub kind: FrameKind,
+    /// When the frame was taken, from the start of the stream (the RTP timestamp on the
+    /// link; index ÷ frame rate for recorded frames). The force filter's time step is the
+    /// difference between two frames' times.
+    pub time: Duration,
 }
 
-impl Shown {
-    /// The kind and the number of concealed lines of a frame shown by the teleop receiver.
-    pub fn from_kind(kind: FrameKind) -> (Shown, usize) {
-        match kind {
-            FrameKind::Real => (Shown::Real, 0),
-            FrameKind::Concealed { lines } => (Shown::Concealed, lines),
-            FrameKind::Predicted => (Shown::Predicted, 0),
+impl FrameInfo {
+    /// Frame `index` of a recording at `fps` frames per second, every pixel real (a
+    /// non-positive or non-finite rate counts as 30 fps).
+    pub fn recorded(index: u64, fps: f64) -> Self {
+        let fps = if fps.is_finite() && fps > 0.0 {
+            fps
+        } else {
+            30.0
+        };
+        FrameInfo {
+            index,
+            kind: FrameKind::Real,
+            time: Duration::from_secs_f64(index as f64 / fps),
         }
     }
+}
+
+/// The JSON name of a frame's kind: `real`, `concealed` or `predicted`.
+fn kind_name<S: serde::Serializer>(kind: &FrameKind, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(match kind {
+        FrameKind::Real => "real",
+        FrameKind::Concealed { .. } => "concealed",
+        FrameKind::Predicted => "predicted",
+    })
 }
 
 /// Who stands in front of the robot, by the smoothed answer.
@@ -146,23 +174,32 @@ pub struct HriFrame {
     pub schema_version: u32,
     /// The frame's index in the sequence or on the link.
     pub frame: u64,
-    /// Real, concealed or predicted.
-    pub shown: Shown,
+    /// The frame's time from the start of the stream, seconds.
+    pub time: f64,
+    /// Real, concealed or predicted (the JSON holds the name).
+    #[serde(serialize_with = "kind_name")]
+    pub shown: FrameKind,
     /// Lines filled in by concealment (0 unless `shown` is `concealed`).
     pub concealed_lines: usize,
+    /// `up` when the frame arrived, `predicting` while the force is held over predicted
+    /// frames, `lost` while it falls to zero (see [`link`]).
+    pub link: LinkState,
     /// Who stands in front by the smoothed answer; `null` for nobody.
     pub person: Option<Person>,
-    /// This frame's own answer.
-    pub frame_identity: FrameIdentity,
+    /// This frame's own answer; `null` on a predicted frame (a made-up face decides
+    /// nothing).
+    pub frame_identity: Option<FrameIdentity>,
     /// Faces the detector found in the frame.
     pub faces_found: usize,
     /// The face used (the largest), if any.
     pub face: Option<FaceBox>,
     /// The smoothed, rate-limited force for the joystick.
     pub force: Force,
-    /// This frame's force before smoothing.
+    /// This frame's force before smoothing: measured on a frame that arrived, else the held
+    /// or decaying one (see `link`).
     pub raw_force: Force,
-    /// Clearance between the robot and the nearest obstacle edge; `null` when none.
+    /// Clearance between the robot and the nearest obstacle edge (of the last frame that
+    /// arrived); `null` when none.
     pub clearance: Option<f32>,
     /// The distances' units.
     pub units: Units,
@@ -185,6 +222,9 @@ pub struct Hri {
     reading: ObstacleReading,
     force: ForceFilter,
     identity: IdentitySmoother,
+    link: LinkGuard,
+    /// The time of the last frame stepped.
+    last_time: Option<Duration>,
     source: String,
 }
 
@@ -224,6 +264,8 @@ impl Hri {
             reading: ObstacleReading::new(),
             force: ForceFilter::new(&options.smoothing)?,
             identity: IdentitySmoother::new(options.identity)?,
+            link: LinkGuard::new(options.link_loss)?,
+            last_time: None,
             source: String::new(),
         })
     }
@@ -257,51 +299,106 @@ impl Hri {
     pub fn reset(&mut self) {
         self.force.reset();
         self.identity.reset();
+        self.link.reset();
+        self.last_time = None;
     }
 
-    /// One frame: identity, obstacles and force (see the module). `index` names the frame in
-    /// the audit log (`hri frame N`); `shown` says how the frame was made.
-    pub fn step(&mut self, frame: &Plane<u8>, index: u64, shown: Shown) -> Result<HriFrame> {
-        self.step_concealed(frame, index, shown, 0)
+    /// One frame: identity, obstacles and force (see the module).
+    pub fn step(&mut self, frame: &Plane<u8>, info: FrameInfo) -> Result<HriFrame> {
+        let started = Instant::now();
+        let arrived = LinkGuard::arrived(info.kind);
+        if arrived {
+            // One wavelet transform: its edges are the obstacles'.
+            wavelet_edges_into(
+                frame,
+                &self.options.obstacles.mask.edges,
+                &mut self.edge_ws,
+                &mut self.edges,
+            )?;
+            self.step
+                .from_edge_map_into(&self.edges, &mut self.obstacle_ws, &mut self.reading)?;
+        }
+        let guarded = self.link.update(info.kind, info.time, self.reading.force);
+        let dt = self.time_step(info.time);
+        let force = self.force.update(guarded.force, dt)?;
+
+        let frame_identity = if arrived {
+            Some(self.identify(frame, info.index)?)
+        } else {
+            None
+        };
+        let (faces_found, face) = frame_identity
+            .as_ref()
+            .map_or((0, None), |(_, raw)| (raw.faces_found, raw.face));
+        let report = &self.reading.report;
+        Ok(HriFrame {
+            schema_version: SCHEMA_VERSION,
+            frame: info.index,
+            time: info.time.as_secs_f64(),
+            shown: info.kind,
+            concealed_lines: match info.kind {
+                FrameKind::Concealed { lines } => lines,
+                _ => 0,
+            },
+            link: guarded.state,
+            person: self.person(),
+            frame_identity: frame_identity.map(|(own, _)| own),
+            faces_found,
+            face,
+            force,
+            raw_force: guarded.force,
+            clearance: report.clearance,
+            units: report.units,
+            nearest: report.nearest,
+            ms: started.elapsed().as_secs_f64() * 1e3,
+        })
     }
 
-    /// [`Hri::step`] for a frame of the teleop link, with its number of concealed lines.
-    pub fn step_concealed(
+    /// The force filter's time step to a frame at `time`: measured from the last frame's
+    /// time, nominal on the first frame or when the time does not advance.
+    fn time_step(&mut self, time: Duration) -> f32 {
+        let measured = self
+            .last_time
+            .and_then(|last| time.checked_sub(last))
+            .filter(|d| !d.is_zero());
+        self.last_time = Some(time);
+        measured.map_or(self.options.frame_interval, |d| d.as_secs_f32())
+    }
+
+    /// This frame's identification, its vote and the smoothed decision recorded.
+    fn identify(
         &mut self,
         frame: &Plane<u8>,
         index: u64,
-        shown: Shown,
-        concealed_lines: usize,
-    ) -> Result<HriFrame> {
-        let started = Instant::now();
-        // One wavelet transform: its edges are the obstacles'.
-        wavelet_edges_into(
-            frame,
-            &self.options.obstacles.mask.edges,
-            &mut self.edge_ws,
-            &mut self.edges,
-        )?;
-        self.step
-            .from_edge_map_into(&self.edges, &mut self.obstacle_ws, &mut self.reading)?;
-        let force = self
-            .force
-            .update(self.reading.force, self.options.frame_interval)?;
-
-        // Who stands in front: this frame's answer, then the smoothed one, recorded.
+    ) -> Result<(FrameIdentity, IdentifyOutcome)> {
         use std::fmt::Write as _;
         self.source.clear();
         let _ = write!(self.source, "hri frame {index}");
         let probe = Probe::frame(frame, &self.source);
-        let top = NonZeroUsize::MIN;
-        let raw = self.checkpoint.identify_unrecorded(&probe, top)?;
+        let raw = self
+            .checkpoint
+            .identify_unrecorded(&probe, NonZeroUsize::MIN)?;
         // Only a match that passes the threshold votes: the nearest enrolled person of a
         // stranger's face is not a sighting of them.
         let vote = raw.identified().map(|c| Vote {
             staff_id: c.staff_id.clone(),
             score: c.score,
         });
-        let smoothed = self.identity.update(Observation { best: vote });
-        let person = smoothed.map(|s| Person {
+        self.identity.update(Observation { best: vote });
+        let acted_on = smoothed_outcome(&raw, self.person().as_ref());
+        self.checkpoint.record_identify(&probe, &acted_on)?;
+        let own = FrameIdentity {
+            decision: raw.decision,
+            staff_id: raw.identified().map(|c| c.staff_id.clone()),
+            score: raw.best.as_ref().map(|b| b.score),
+            reason: raw.reason,
+        };
+        Ok((own, raw))
+    }
+
+    /// Who stands in front by the smoothed answer over the window.
+    fn person(&self) -> Option<Person> {
+        self.identity.answer().map(|s| Person {
             name: self
                 .checkpoint
                 .gallery()
@@ -311,31 +408,6 @@ impl Hri {
             score: s.score,
             decision: IdentifyDecision::Identified,
             votes: s.votes,
-        });
-        let acted_on = smoothed_outcome(&raw, person.as_ref());
-        self.checkpoint.record_identify(&probe, &acted_on)?;
-
-        let report = &self.reading.report;
-        Ok(HriFrame {
-            schema_version: SCHEMA_VERSION,
-            frame: index,
-            shown,
-            concealed_lines,
-            person,
-            frame_identity: FrameIdentity {
-                decision: raw.decision,
-                staff_id: raw.identified().map(|c| c.staff_id.clone()),
-                score: raw.best.as_ref().map(|b| b.score),
-                reason: raw.reason,
-            },
-            faces_found: raw.faces_found,
-            face: raw.face,
-            force,
-            raw_force: self.reading.force,
-            clearance: report.clearance,
-            units: report.units,
-            nearest: report.nearest,
-            ms: started.elapsed().as_secs_f64() * 1e3,
         })
     }
 }
@@ -360,5 +432,208 @@ fn smoothed_outcome(raw: &IdentifyOutcome, person: Option<&Person>) -> IdentifyO
         // Nobody yet while this frame matched: no reason of the frame's own applies.
         reason: if person.is_some() { None } else { raw.reason },
         ..raw.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gallery::{
+        AuditLog, AuditPolicy, CheckpointOptions, EnrolOptions, Gallery, Key, PersonEnrolment,
+        Prepared, enrol, prepare_image,
+    };
+    use crate::imageio::{Limits, read_grey};
+    use std::path::{Path, PathBuf};
+
+    const W: usize = 640;
+    const H: usize = 480;
+    const KEY: &[u8] = b"wavegate-demo-key-not-a-secret-0123456789";
+
+    fn yale(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/data/faces/yale/{name}.png"))
+    }
+
+    /// A frame gallery of the two bundled Yale frames (yale02, yale05), audited to `audit`.
+    fn checkpoint(dir: &Path, audit: &Path) -> Checkpoint {
+        let key = Key::from_bytes(KEY).unwrap();
+        let mut pipeline = crate::face::FacePipeline::new(Default::default()).unwrap();
+        let people = [
+            ("yale02", "subject02.normal"),
+            ("yale05", "subject05.leftlight"),
+        ]
+        .into_iter()
+        .map(|(id, file)| {
+            let path = yale(file);
+            let prepared = prepare_image(
+                &mut pipeline,
+                &path,
+                AcquisitionMode::Frame,
+                &Limits::default(),
+            );
+            let Ok(Prepared::Accepted(image)) = prepared else {
+                panic!("no face in {}", path.display());
+            };
+            PersonEnrolment {
+                id: StaffId::new(id).unwrap(),
+                name: Some(id.to_string()),
+                role: None,
+                images: vec![image],
+            }
+        })
+        .collect();
+        let root = dir.join("staff");
+        enrol(
+            &root,
+            &key,
+            AcquisitionMode::Frame,
+            people,
+            &EnrolOptions::default(),
+        )
+        .unwrap();
+        let options = CheckpointOptions {
+            audit_log: AuditLog::File(audit.to_path_buf()),
+            audit_policy: AuditPolicy::ChangesOnly,
+            ..Default::default()
+        };
+        Checkpoint::new(Gallery::open(&root, &key).unwrap(), options).unwrap()
+    }
+
+    /// A dark scene, with yale02's frame pasted at (200, 0) when `face`, and a bright block
+    /// 30 px right of the robot's edge (the robot: a circle at (80, 440), radius 20).
+    fn scene(face: bool) -> Plane<u8> {
+        let mut f = Plane::from_fn(W, H, |x, y| if y >= 380 && x >= 130 { 255 } else { 40 });
+        if face {
+            let yale02 = read_grey(yale("subject02.normal"), &Limits::default()).unwrap();
+            for y in 0..yale02.height() {
+                for x in 0..yale02.width() {
+                    f.set(200 + x, y, yale02.get(x, y));
+                }
+            }
+        }
+        f
+    }
+
+    fn hri(dir: &Path, audit: &Path) -> Hri {
+        let robot = Footprint::Circle {
+            centre: Point::new(80.0, 440.0),
+            radius: 20.0,
+        };
+        Hri::new(checkpoint(dir, audit), &robot, W, H, &HriOptions::default()).unwrap()
+    }
+
+    fn at(index: u64, kind: FrameKind) -> FrameInfo {
+        FrameInfo {
+            kind,
+            ..FrameInfo::recorded(index, 30.0)
+        }
+    }
+
+    #[test]
+    fn a_person_is_named_on_the_third_matching_frame_and_gone_on_the_third_without() {
+        let tmp = tempfile::tempdir().unwrap();
+        let audit = tmp.path().join("audit.log");
+        let mut hri = hri(tmp.path(), &audit);
+        let (face, blank) = (scene(true), scene(false));
+        let mut named = Vec::new();
+        for k in 0..6 {
+            let frame = if k < 3 { &face } else { &blank };
+            let out = hri.step(frame, at(k, FrameKind::Real)).unwrap();
+            let own = out.frame_identity.as_ref().unwrap();
+            if k < 3 {
+                assert_eq!(own.staff_id.as_ref().map(StaffId::as_str), Some("yale02"));
+            } else {
+                assert_eq!(
+                    (own.staff_id.as_ref(), own.reason),
+                    (None, Some(RejectReason::NoFace))
+                );
+            }
+            named.push(out.person.map(|p| p.staff_id.to_string()));
+        }
+        let yale02 = Some("yale02".to_string());
+        assert_eq!(
+            named,
+            [None, None, yale02.clone(), yale02.clone(), yale02, None]
+        );
+        // One audit line per change of the smoothed answer: nobody, yale02, nobody.
+        let log = std::fs::read_to_string(&audit).unwrap();
+        let decisions: Vec<_> = log
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["decision"].clone())
+            .collect();
+        assert_eq!(decisions, ["unknown", "identified", "unknown"]);
+    }
+
+    #[test]
+    fn predicted_frames_decide_nothing_hold_the_force_then_let_it_fall_to_zero() {
+        let tmp = tempfile::tempdir().unwrap();
+        let audit = tmp.path().join("audit.log");
+        let mut hri = hri(tmp.path(), &audit);
+        let face = scene(true);
+        let mut measured = Force::new(0.0, 0.0);
+        for k in 0..3 {
+            let out = hri.step(&face, at(k, FrameKind::Real)).unwrap();
+            assert_eq!(out.link, LinkState::Up);
+            measured = out.raw_force;
+        }
+        assert!(measured.magnitude > 0.1, "the block pushes: {measured:?}");
+        assert!(
+            measured.fx < 0.0,
+            "away from the block, to the left: {measured:?}"
+        );
+        let audit_lines = std::fs::read_to_string(&audit).unwrap().lines().count();
+        // The predictor's made-up frame: an empty scene (no block, no face). It measures
+        // nothing, votes for nobody, and the person stays.
+        let made_up = Plane::filled(W, H, 40u8);
+        let mut states = Vec::new();
+        let mut last = f32::INFINITY;
+        for k in 3..30 {
+            let out = hri.step(&made_up, at(k, FrameKind::Predicted)).unwrap();
+            assert!(out.frame_identity.is_none() && out.faces_found == 0);
+            assert_eq!(
+                out.person.as_ref().map(|p| p.staff_id.as_str()),
+                Some("yale02")
+            );
+            if out.link == LinkState::Predicting {
+                assert_eq!(
+                    out.raw_force, measured,
+                    "frame {k} holds the measured force"
+                );
+            } else {
+                assert!(out.raw_force.magnitude <= last, "frame {k} falls");
+            }
+            last = out.raw_force.magnitude;
+            states.push(out.link);
+        }
+        assert_eq!(&states[..3], [LinkState::Predicting; 3]);
+        assert!(states[3..].iter().all(|s| *s == LinkState::Lost));
+        assert_eq!(
+            last, 0.0,
+            "no force once the link is lost for the decay time"
+        );
+        let now = std::fs::read_to_string(&audit).unwrap().lines().count();
+        assert_eq!(now, audit_lines, "a predicted frame writes no audit line");
+    }
+
+    #[test]
+    fn the_force_filter_steps_by_the_frames_times() {
+        let tmp = tempfile::tempdir().unwrap();
+        let audit = tmp.path().join("audit.log");
+        let block = scene(false);
+        let empty = Plane::filled(W, H, 40u8);
+        // The block appears on the second frame: one loop sees it 1/30 s after the first
+        // frame, the other 10 frames later (the frames between were skipped). The longer
+        // step lets the filtered force go further towards the raw one.
+        let mut after = Vec::new();
+        for gap in [1, 10] {
+            let mut hri = hri(tmp.path().join(gap.to_string()).as_path(), &audit);
+            hri.step(&empty, at(0, FrameKind::Real)).unwrap();
+            let out = hri.step(&block, at(gap, FrameKind::Real)).unwrap();
+            assert!(out.raw_force.magnitude > 0.1);
+            after.push(out.force.magnitude);
+        }
+        assert!(
+            after[1] > after[0],
+            "filtered force after 1 and 10 periods: {after:?}"
+        );
     }
 }
