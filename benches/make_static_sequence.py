@@ -4,7 +4,7 @@ sensor-like noise per frame (Gaussian, sigma 2 grey levels, plus a little shot n
 
     python3 benches/make_static_sequence.py STILL.png OUTDIR [--frames 30] [--seed 1]
 
-The benchmark in NOTES uses frame 0 of Foreman (shared/data/video_sequences) as the still.
+The static-scene concealment runs use frame 0 of Foreman (shared/data/video_sequences) as the still.
 """
 import argparse
 import os

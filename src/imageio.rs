@@ -315,9 +315,24 @@ pub fn write_png_rgb(path: impl AsRef<Path>, img: &image::RgbImage) -> Result<()
         })
 }
 
+/// The file extensions taken as images when a directory is listed (enrolment, frame
+/// sequences, evaluation sets): every format this build decodes, any letter case.
+pub const IMAGE_EXTENSIONS: [&str; 10] = [
+    "png", "jpg", "jpeg", "pgm", "ppm", "pnm", "bmp", "gif", "tif", "tiff",
+];
+
+/// Whether `path` ends in one of the [`IMAGE_EXTENSIONS`].
+pub fn has_image_extension(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| IMAGE_EXTENSIONS.iter().any(|x| e.eq_ignore_ascii_case(x)))
+}
+
 /// Reads a sequence of frames: the image files of `dir` (PNG, PGM/PPM, JPEG, BMP, TIFF, by
 /// extension) in name order, each converted to grey. Errors naming the file when one cannot be read or differs in size from the
 /// first, and when there are fewer than `min_frames`.
+///
+/// The files read are those with an [`IMAGE_EXTENSIONS`] extension.
 pub fn read_grey_sequence(
     dir: impl AsRef<Path>,
     limits: &Limits,
@@ -327,12 +342,7 @@ pub fn read_grey_sequence(
     let mut paths = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
         let path = entry.map_err(|e| Error::io(dir, e))?.path();
-        let frame_like = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-            ["png", "pgm", "ppm", "jpg", "jpeg", "bmp", "tif", "tiff"]
-                .iter()
-                .any(|x| e.eq_ignore_ascii_case(x))
-        });
-        if frame_like && path.is_file() {
+        if has_image_extension(&path) && path.is_file() {
             paths.push(path);
         }
     }

@@ -64,20 +64,12 @@ pub struct Args {
     pub images: Vec<PathBuf>,
 }
 
-const IMAGE_EXTENSIONS: &[&str] = &[
-    "pgm", "ppm", "pnm", "png", "jpg", "jpeg", "bmp", "gif", "tif", "tiff",
-];
-
 /// Image files directly in `dir`, in natural order (`2.pgm` before `10.pgm`).
 fn images_in(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for entry in std::fs::read_dir(dir).with_context(|| format!("{}", dir.display()))? {
         let path = entry.with_context(|| format!("{}", dir.display()))?.path();
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        if path.is_file() && ext.is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.as_str())) {
+        if path.is_file() && wavegate::imageio::has_image_extension(&path) {
             files.push(path);
         }
     }

@@ -285,20 +285,13 @@ fn step_options(args: &Args, metric: bool) -> anyhow::Result<ObstacleStepOptions
 
 /// The frames of `--frames`: a directory's image files in name order, or the files given.
 fn frame_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
-    const EXTENSIONS: [&str; 9] = [
-        "png", "jpg", "jpeg", "pgm", "ppm", "bmp", "gif", "tif", "tiff",
-    ];
     let mut files = Vec::new();
     for input in inputs {
         if input.is_dir() {
             let mut found: Vec<PathBuf> = std::fs::read_dir(input)
                 .with_context(|| format!("{}: cannot list the directory", input.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| {
-                    p.extension()
-                        .and_then(|e| e.to_str())
-                        .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-                })
+                .filter(|p| wavegate::imageio::has_image_extension(p))
                 .collect();
             found.sort();
             if found.is_empty() {

@@ -121,6 +121,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     } else {
         args.save.clone()
     };
+    // A frame outside the range is never predicted, so it would never be written.
+    if let Some(t) = save.iter().find(|t| !(range.from..=range.to).contains(*t)) {
+        bail!(
+            "--save {t}: expected a frame from {} to {} (the range predicted)",
+            range.from,
+            range.to
+        );
+    }
     if let Some(dir) = &args.output {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;

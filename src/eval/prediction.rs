@@ -2,7 +2,7 @@
 //! against the true frame and timed in thread CPU time, with the pictures behind the scores.
 
 use crate::error::{Error, Result};
-use crate::metrics::{Ssim, psnr};
+use crate::metrics::{Ssim, psnr_capped};
 use crate::plane::Plane;
 use crate::predict::Predictor;
 
@@ -20,8 +20,8 @@ pub struct FrameRange {
 pub struct FrameScore {
     /// The predictor's name.
     pub method: String,
-    /// PSNR of the prediction against the true frame, dB (peak 255; `null` in JSON when
-    /// they are identical).
+    /// PSNR of the prediction against the true frame, dB (peak 255; identical frames score
+    /// [`PSNR_CAP_DB`]).
     pub psnr: f64,
     /// Mean SSIM against the true frame.
     pub ssim: f64,
@@ -104,7 +104,7 @@ pub fn run_prediction(
             let truth = &frames[t];
             results.push(FrameScore {
                 method: p.name().to_string(),
-                psnr: psnr(truth, &out)?,
+                psnr: psnr_capped(truth, &out)?,
                 ssim: ssim.compute(truth, &out)?,
                 ms,
             });
@@ -203,7 +203,10 @@ mod tests {
         assert_eq!((run.frames, seen), (2, 4));
         assert_eq!(run.methods[0].gain_db_over_repeat, 0.0);
         // The ramp moves by 3 grey levels a frame: linear extrapolation is exact.
-        assert_eq!(run.per_frame[0].results[1].psnr, f64::INFINITY);
+        assert_eq!(
+            run.per_frame[0].results[1].psnr,
+            crate::metrics::PSNR_CAP_DB
+        );
         let bad = FrameRange { from: 0, to: 3 };
         assert!(run_prediction(&frames, &mut ps, bad, |_, _, _, _| Ok(())).is_err());
     }

@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 
 /// Template length from which [`SearchPath::Auto`] scans the blocked template matrix
 /// instead of querying the k-d tree. Measured with `wavegate bench match` (10k and 100k
-/// random unit templates, top 5, thread CPU time; NOTES-speed.md): the tree wins at 2 to 8
+/// random unit templates, top 5, thread CPU time; README, 1:N search table): the tree wins at 2 to 8
 /// coordinates (at 100k templates of 8: 0.034 ms against 0.096 ms), the two are close at 10,
 /// and the scan wins from 12 up (at 12: 0.16 ms against 0.51 ms; at 39: 0.54 ms against
 /// 8.4 ms).

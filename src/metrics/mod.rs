@@ -17,5 +17,5 @@ pub mod biometric;
 mod psnr;
 mod ssim;
 
-pub use psnr::{PEAK_8BIT, mse, psnr};
+pub use psnr::{PEAK_8BIT, PSNR_CAP_DB, mse, psnr, psnr_capped};
 pub use ssim::{SSIM_WINDOW, Ssim, ssim};

@@ -58,6 +58,17 @@ pub fn psnr(a: &Plane<u8>, b: &Plane<u8>) -> Result<f64> {
     Ok(10.0 * (PEAK_8BIT * PEAK_8BIT / e).log10())
 }
 
+/// The PSNR reported for identical frames wherever PSNRs are averaged or printed (the
+/// prediction runs, the teleop viewer): 100 dB, above any real 8-bit difference (one grey
+/// level on one pixel of a 4096² frame is 120 dB, but no lossy step gets near it), so means
+/// stay finite and JSON holds a number rather than `null`.
+pub const PSNR_CAP_DB: f64 = 100.0;
+
+/// [`psnr`] capped at [`PSNR_CAP_DB`]: the convention of every reported PSNR.
+pub fn psnr_capped(a: &Plane<u8>, b: &Plane<u8>) -> Result<f64> {
+    Ok(psnr(a, b)?.min(PSNR_CAP_DB))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -69,6 +80,8 @@ mod tests {
         let want = 10.0 * (255.0f64 * 255.0 / 9.0).log10();
         assert!((psnr(&a, &b).unwrap() - want).abs() < 1e-12);
         assert_eq!(psnr(&a, &a).unwrap(), f64::INFINITY);
+        assert_eq!(psnr_capped(&a, &a).unwrap(), PSNR_CAP_DB);
+        assert_eq!(psnr_capped(&a, &b).unwrap(), psnr(&a, &b).unwrap());
     }
 
     #[test]

@@ -300,4 +300,18 @@ fn cli_predict_bad_input_is_one_line_and_exit_2() {
     let mut a = two.to_vec();
     a.extend([os("--from"), os("5")]);
     assert_one_line_error(&wavegate(&a), "--from");
+    // A frame to save outside the range predicted (it used to write nothing and say so
+    // nowhere); nothing is written.
+    let f2 = data_dir().join("frame_002.png");
+    let out_dir = tmp.path().join("pictures");
+    let mut a = two.to_vec();
+    a.extend([
+        f2.as_os_str(),
+        os("-o"),
+        out_dir.as_os_str(),
+        os("--save"),
+        os("9"),
+    ]);
+    assert_one_line_error(&wavegate(&a), "--save 9");
+    assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
 }

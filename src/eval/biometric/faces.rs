@@ -121,15 +121,8 @@ fn read_dir_sorted(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-const IMAGE_EXTENSIONS: [&str; 9] = [
-    "png", "pgm", "ppm", "jpg", "jpeg", "bmp", "gif", "tif", "tiff",
-];
-
 fn is_image(p: &Path) -> bool {
-    p.is_file()
-        && p.extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+    p.is_file() && crate::imageio::has_image_extension(p)
 }
 
 /// Number in a name like `s12` / `subject03` after `prefix`, if that is all it is.

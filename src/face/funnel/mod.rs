@@ -15,7 +15,7 @@
 //! 1067×800, 11 levels, about 110,000 windows): the three LAB branches make about ten
 //! million table lookups, then about 4,800 windows are cropped, resampled to 40×40 and
 //! described for the SURF-MLP stages (3,600, 1,000 and 230 per stage). Each of the two
-//! halves is several times the 20 ms a frame should take; see `NOTES-detect.md`.
+//! halves is several times the 20 ms a frame should take (`wavegate bench detect` measures them; README, "Face sizes searched").
 
 mod lab;
 mod model;
