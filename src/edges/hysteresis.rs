@@ -156,8 +156,10 @@ fn mask_of(block: &[f32], test: impl Fn(f32) -> bool) -> u32 {
 /// The [`HISTOGRAM_BINS`]-bin histogram over `[0, max]` of the samples in `(0, max]`
 /// (`max` positive and finite). Thinned maps are mostly zeros: each block of [`BLOCK`]
 /// samples is tested at once and only its counted samples are visited.
-fn histogram_of_positive(data: &[f32], max: f32) -> Box<[u32; HISTOGRAM_BINS]> {
-    let mut histogram = Box::new([0u32; HISTOGRAM_BINS]);
+/// On the stack (4 KiB), so that a frame's thresholds allocate nothing (DESIGN: no per-frame
+/// allocation; `tests/alloc` counts it).
+fn histogram_of_positive(data: &[f32], max: f32) -> [u32; HISTOGRAM_BINS] {
+    let mut histogram = [0u32; HISTOGRAM_BINS];
     fill_histogram(data, max, &mut histogram);
     histogram
 }
