@@ -14,12 +14,10 @@ use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Ga
 use wavegate::hri::{Hri, HriOptions, Shown};
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
-use wavegate::robot::distance::{DistanceField, DistanceWorkspace, distance_transform_into};
-use wavegate::robot::footprint::{Footprint, Point};
-use wavegate::robot::smoothing::{ForceFilter, SmoothingOptions};
-use wavegate::robot::step::{
-    ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
-};
+use wavegate::robot::{DistanceField, DistanceWorkspace, distance_transform_into};
+use wavegate::robot::{Footprint, Point};
+use wavegate::robot::{ForceFilter, ForceWorkspace, SmoothingOptions};
+use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 
 use super::bench_edges::{Clock, Size, Timing, synthetic, time_run};
 use super::verify::resolve_key;
@@ -251,10 +249,16 @@ fn time_all(
         }),
     });
     let mut filter = ForceFilter::new(&SmoothingOptions::default())?;
+    let mut force_ws = ForceWorkspace::new();
     cases.push(Case {
         name: "force",
         run: Box::new(move || {
-            let raw = force.force(&reading_ref.report, step_ref.robot());
+            let raw = force.force_into(
+                &reading_ref.report,
+                step_ref.robot(),
+                mask_ref,
+                &mut force_ws,
+            );
             black_box(filter.update(black_box(raw), 1.0 / 30.0)?);
             Ok(())
         }),

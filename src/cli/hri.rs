@@ -16,7 +16,7 @@ use wavegate::hri::{Hri, HriFrame, HriOptions, Shown};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_rgb};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
-use wavegate::robot::footprint::{Footprint, Point};
+use wavegate::robot::Footprint;
 use wavegate::teleop::{BackgroundReceiver, JitterOptions, ReceiverOptions};
 
 use super::verify::resolve_key;
@@ -87,18 +87,7 @@ pub struct Args {
 }
 
 fn footprint(text: &str) -> anyhow::Result<Footprint> {
-    let v = super::obstacles::numbers("--robot", text, "X,Y,R")?;
-    match v.as_slice() {
-        [x, y] => Ok(Footprint::Point(Point::new(*x, *y))),
-        [x, y, r] => Ok(Footprint::Circle {
-            centre: Point::new(*x, *y),
-            radius: *r,
-        }),
-        _ => bail!(
-            "--robot {text:?}: expected X,Y,R or X,Y (got {} numbers)",
-            v.len()
-        ),
-    }
+    super::footprint::parse(Some(text), None)
 }
 
 /// The loop's state: the checkpoint until the first frame gives the size, then the loop.

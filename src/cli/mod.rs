@@ -14,6 +14,7 @@ mod enroll;
 mod eval_edges;
 mod eval_faces;
 mod fit_boundary;
+mod footprint;
 mod gallery_cmd;
 mod hri;
 mod identify;

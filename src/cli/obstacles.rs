@@ -7,18 +7,19 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+
+use super::footprint::{FootprintArgs, numbers};
 use wavegate::imageio::{Limits, read_grey};
-use wavegate::robot::floor::{FloorExtent, FloorGridOptions, FloorMap, Homography};
-use wavegate::robot::footprint::{Footprint, Point};
-use wavegate::robot::force::{Combine, ForceLaw, ForceOptions};
-use wavegate::robot::haptics::{ForceSample, HapticDatagram};
-use wavegate::robot::mask::ObstacleMaskOptions;
-use wavegate::robot::obstacles::RobotOptions;
-use wavegate::robot::picture::render;
-use wavegate::robot::smoothing::{ForceFilter, SmoothingOptions};
-use wavegate::robot::step::{
-    ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
+use wavegate::robot::ObstacleMaskOptions;
+use wavegate::robot::RobotOptions;
+use wavegate::robot::render;
+use wavegate::robot::{Combine, ForceLaw, ForceOptions};
+use wavegate::robot::{
+    FloorExtent, FloorGridOptions, FloorMap, FloorPixel, GroundContact, Homography,
 };
+use wavegate::robot::{ForceFilter, SmoothingOptions};
+use wavegate::robot::{ForceSample, HapticDatagram};
+use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 
 /// The force laws, as spelled on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -32,10 +33,23 @@ pub enum LawArg {
 /// Which obstacles push, as spelled on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CombineArg {
-    /// The nearest obstacle only.
+    /// The nearest obstacle only (its direction jumps where two are equally near).
     Nearest,
-    /// Every scan sector, summed (capped at the maximum).
+    /// Every scan sector's repulsion, weighted by its angular width (continuous; capped at
+    /// the maximum).
     Sectors,
+}
+
+/// The ground-contact rule, as spelled on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ContactArg {
+    /// `lowest` for a perspective homography, `every` for an affine one (a camera looking
+    /// straight down).
+    Auto,
+    /// Only the lowest obstacle pixel of each image column (where an obstacle meets the floor).
+    Lowest,
+    /// Every obstacle pixel below the horizon.
+    Every,
 }
 
 /// Arguments of `wavegate obstacles`.
@@ -48,20 +62,35 @@ pub enum CombineArg {
     contact), the nearest obstacle point and the unit vector away from it, the distances of \
     --points control points spaced along the footprint's outline (the distance matrix), and \
     a polar scan of --sectors sectors around the footprint's centre, shaped like a ROS \
-    LaserScan (angle_min -π, angles from +x towards +y, that is clockwise on the screen; a \
-    range is null when its sector sees no obstacle).\n\n\
-    Units: without --homography, coordinates and distances are image pixels (x right, y \
-    down). With --homography FILE (nine numbers, a row-major 3x3 image-to-floor matrix in \
-    metres, for example from OpenCV's findHomography) and --cell M, the obstacles are mapped \
-    onto a bird's-eye floor grid of M-metre cells covering the image's floor footprint, the \
-    footprint is given in floor metres, and every distance is in metres.\n\n\
-    Force: magnitude clamp(law(d) - dead zone, 0, max) for clearance d below --d0 (0 beyond), \
-    pointing away from the obstacle; --gain defaults to the gain reaching full scale at d0/4.\n\n\
-    --json prints {\"clearance\", \"units\", \"collision\", \"nearest\", \"away\", \
+    LaserScan (angle_min -π; a range is +inf, written null in JSON, when its sector sees no \
+    obstacle: REP 117's no return).\n\n\
+    Axes: with --heading DEG the scan, `away` and the force are in the robot's base frame \
+    (REP 103: x forward, y left, angles counter-clockwise from forward) and \"axes\" is \
+    \"base\"; without it they are in the image's axes (x right, y down, angles from +x \
+    towards +y, that is clockwise on the screen: \"image\") or the floor's (\"floor\"). \
+    Points (nearest, the footprint) are always grid coordinates.\n\n\
+    Units: without --homography, coordinates and distances are image pixels. With \
+    --homography FILE (nine numbers, a row-major 3x3 image-to-floor matrix in metres, for \
+    example from OpenCV's findHomography) and --cell M, the obstacles are mapped onto a \
+    bird's-eye floor grid of M-metre cells, the footprint is given in floor metres, and every \
+    distance is in metres. The grid covers the image's floor footprint, or --floor-rect \
+    (needed when the horizon is in view; it may hold the robot outside the view). Pixels on \
+    or above the horizon are clipped (the side of the floor is decided at --floor-pixel, the \
+    bottom centre by default); with a perspective homography only the lowest obstacle pixel \
+    of each image column is projected (--ground-contact: where the obstacle meets the \
+    floor; a table's top edge would be projected beyond its foot).\n\n\
+    Force: magnitude clamp(law(d) - dead zone, 0, max) for clearance d below --d0 (0 beyond); \
+    --combine sectors (the default) sums it over the sectors along their bearings, each \
+    weighted by its angular width (continuous as the robot moves; K does not change it), \
+    --combine nearest points away from the nearest obstacle only. At contact the force is \
+    full scale, away from the obstacle. --gain defaults to the gain reaching full scale at \
+    d0/4.\n\n\
+    --json prints {\"clearance\", \"units\", \"collision\", \"nearest\", \"away\", \"axes\", \
     \"distances\", \"scan\", \"force\", \"mask\"}. With --frames, one JSON line per frame \
     ({\"frame\", \"path\", \"t\", \"force\", \"raw\", \"clearance\", \"units\"}) with the force \
-    smoothed over frames (One-Euro filter, then a rate limit) at --fps; --udp also sends \
-    {\"frame\", \"t\", \"fx\", \"fy\", \"magnitude\"} as one UDP datagram per frame.\n\n\
+    smoothed over frames (One-Euro filter; the full force at once, a smoothed fall) on the \
+    frames' times at --fps; --udp also sends {\"frame\", \"t\", \"fx\", \"fy\", \"magnitude\", \
+    \"axes\"} as one UDP datagram per frame.\n\n\
     -o writes the distance field as a colour map (red near, blue at d0 and beyond) with \
     obstacles in white, the footprint in magenta, the sector rays in green and the force as \
     a cyan arrow (on the floor grid with --homography)."
@@ -75,19 +104,9 @@ pub struct Args {
     #[arg(long, value_name = "DIR|FILES", num_args = 1..)]
     pub frames: Vec<PathBuf>,
 
-    /// A point or circular robot: X,Y or X,Y,R (pixels, or metres with --homography).
-    #[arg(
-        long,
-        value_name = "X,Y[,R]",
-        allow_hyphen_values = true,
-        required_unless_present = "footprint",
-        conflicts_with = "footprint"
-    )]
-    pub robot: Option<String>,
-
-    /// A polygonal robot: X1,Y1,X2,Y2,X3,Y3,... (at least three vertices, in order).
-    #[arg(long, value_name = "X1,Y1,...", allow_hyphen_values = true)]
-    pub footprint: Option<String>,
+    /// The robot: --robot, --footprint, --heading.
+    #[command(flatten)]
+    pub robot: FootprintArgs,
 
     /// Sectors of the polar scan.
     #[arg(
@@ -120,6 +139,31 @@ pub struct Args {
     )]
     pub cell: Option<f64>,
 
+    /// The floor rectangle the grid covers, X0,Y0,X1,Y1 in metres (with --homography;
+    /// default: the image's floor footprint, which needs the horizon out of view). It may
+    /// hold the robot where the camera does not see.
+    #[arg(
+        long,
+        value_name = "X0,Y0,X1,Y1",
+        requires = "homography",
+        allow_hyphen_values = true
+    )]
+    pub floor_rect: Option<String>,
+
+    /// A pixel known to see the floor, X,Y (with --homography; default: the bottom centre):
+    /// it decides which side of the horizon is floor.
+    #[arg(
+        long,
+        value_name = "X,Y",
+        requires = "homography",
+        allow_hyphen_values = true
+    )]
+    pub floor_pixel: Option<String>,
+
+    /// Which obstacle pixels are projected onto the floor (with --homography).
+    #[arg(long, value_enum, default_value_t = ContactArg::Auto, requires = "homography")]
+    pub ground_contact: ContactArg,
+
     /// Write the picture of the distance field (single image only).
     #[arg(short, long, value_name = "FIELD.png", conflicts_with = "frames")]
     pub output: Option<PathBuf>,
@@ -142,7 +186,7 @@ pub struct Args {
     pub law: LawArg,
 
     /// Which obstacles push.
-    #[arg(long, value_enum, default_value_t = CombineArg::Nearest)]
+    #[arg(long, value_enum, default_value_t = CombineArg::Sectors)]
     pub combine: CombineArg,
 
     /// Influence distance d0: no force at or beyond it [default: 100 px, or 1 m]
@@ -190,56 +234,6 @@ pub struct Args {
     pub min_length: i64,
 }
 
-/// Parses comma-separated numbers of a footprint option.
-pub(super) fn numbers(flag: &str, text: &str, expected: &str) -> anyhow::Result<Vec<f32>> {
-    text.split(',')
-        .map(|t| {
-            t.trim()
-                .parse::<f32>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .with_context(|| {
-                    format!(
-                        "{flag} {text:?}: {:?} is not a number (expected {expected})",
-                        t.trim()
-                    )
-                })
-        })
-        .collect()
-}
-
-/// The footprint from `--robot` or `--footprint`.
-fn footprint(args: &Args) -> anyhow::Result<Footprint> {
-    if let Some(text) = &args.robot {
-        let v = numbers("--robot", text, "X,Y or X,Y,R")?;
-        return match v.as_slice() {
-            [x, y] => Ok(Footprint::Point(Point::new(*x, *y))),
-            [x, y, r] => Ok(Footprint::Circle {
-                centre: Point::new(*x, *y),
-                radius: *r,
-            }),
-            _ => bail!(
-                "--robot {text:?}: expected X,Y or X,Y,R (got {} numbers)",
-                v.len()
-            ),
-        };
-    }
-    let Some(text) = &args.footprint else {
-        bail!("give the robot as --robot X,Y[,R] or --footprint X1,Y1,X2,Y2,...");
-    };
-    let v = numbers("--footprint", text, "X1,Y1,X2,Y2,...")?;
-    if v.len() % 2 != 0 || v.len() < 6 {
-        bail!(
-            "--footprint {text:?}: expected at least three X,Y vertices (an even count of six \
-             or more numbers, got {})",
-            v.len()
-        );
-    }
-    Ok(Footprint::Polygon(
-        v.chunks_exact(2).map(|p| Point::new(p[0], p[1])).collect(),
-    ))
-}
-
 /// A count option: at least 1.
 fn count(flag: &str, v: i64) -> anyhow::Result<usize> {
     if v < 1 {
@@ -278,6 +272,7 @@ fn step_options(args: &Args, metric: bool) -> anyhow::Result<ObstacleStepOptions
         robot: RobotOptions {
             control_points: count("--points", args.points)?,
             sectors: count("--sectors", args.sectors)?,
+            heading: args.robot.heading()?,
         },
         force,
     })
@@ -312,23 +307,58 @@ fn frame_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// The floor grid of `--cell`, `--floor-rect`, `--floor-pixel` and `--ground-contact`.
+fn floor_options(args: &Args, cell: f64) -> anyhow::Result<FloorGridOptions> {
+    let extent = match &args.floor_rect {
+        None => FloorExtent::Image,
+        Some(text) => match numbers("--floor-rect", text, "X0,Y0,X1,Y1")?.as_slice() {
+            &[x0, y0, x1, y1] if x1 > x0 && y1 > y0 => FloorExtent::Rect {
+                x_min: f64::from(x0),
+                y_min: f64::from(y0),
+                x_max: f64::from(x1),
+                y_max: f64::from(y1),
+            },
+            _ => bail!("--floor-rect {text:?}: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1"),
+        },
+    };
+    let mut options = FloorGridOptions::new(cell, extent);
+    if let Some(text) = &args.floor_pixel {
+        match numbers("--floor-pixel", text, "X,Y")?.as_slice() {
+            &[x, y] => {
+                options.floor_pixel = FloorPixel::At {
+                    x: f64::from(x),
+                    y: f64::from(y),
+                }
+            }
+            _ => bail!("--floor-pixel {text:?}: expected X,Y (a pixel that sees the floor)"),
+        }
+    }
+    options.contact = match args.ground_contact {
+        ContactArg::Auto => GroundContact::Auto,
+        ContactArg::Lowest => GroundContact::LowestInColumn,
+        ContactArg::Every => GroundContact::EveryPixel,
+    };
+    Ok(options)
+}
+
 /// Prepares the step for frames of `width × height`.
 fn prepare(args: &Args, width: usize, height: usize) -> anyhow::Result<ObstacleStep> {
     let floor = match (&args.homography, args.cell) {
         (Some(path), Some(cell)) => {
             let text = std::fs::read_to_string(path).map_err(|e| wavegate::Error::io(path, e))?;
             let h = Homography::parse(&text, path)?;
-            let grid = FloorGridOptions {
-                cell,
-                extent: FloorExtent::Image,
-            };
-            Some(FloorMap::new(&h, width, height, &grid)?)
+            Some(FloorMap::new(
+                &h,
+                width,
+                height,
+                &floor_options(args, cell)?,
+            )?)
         }
         _ => None,
     };
     let options = step_options(args, floor.is_some())?;
     Ok(ObstacleStep::new(
-        &footprint(args)?,
+        &args.robot.footprint()?,
         width,
         height,
         floor,
@@ -341,8 +371,11 @@ pub(super) fn check(args: &Args, json: bool) -> anyhow::Result<()> {
     if let Some(out) = &args.output {
         super::picture::check_output(out, json)?;
     }
-    footprint(args)?.validate()?;
+    args.robot.footprint()?;
     step_options(args, args.homography.is_some())?;
+    if let Some(cell) = args.cell {
+        floor_options(args, cell)?;
+    }
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: expected a positive frame rate", args.fps);
     }
@@ -395,6 +428,12 @@ fn single(args: &Args, image: &Path, json: bool) -> anyhow::Result<ExitCode> {
 fn describe(r: &ObstacleReading, step: &ObstacleStep, picture: Option<&Path>) -> String {
     let u = r.report.units.symbol();
     let opt = |v: Option<f32>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+    let range = |v: f32| opt(v.is_finite().then_some(v));
+    let axes = match r.report.axes {
+        wavegate::robot::Axes::Base => "base frame: x forward, y left",
+        wavegate::robot::Axes::Image => "image axes: x right, y down",
+        wavegate::robot::Axes::Floor => "floor axes: X, Y",
+    };
     let mut s = String::new();
     match (r.report.clearance, r.report.nearest) {
         (Some(c), Some(n)) => {
@@ -403,7 +442,7 @@ fn describe(r: &ObstacleReading, step: &ObstacleStep, picture: Option<&Path>) ->
                 n.x, n.y
             );
             if let Some(a) = r.report.away {
-                s += &format!(", away ({:.3}, {:.3})", a.x, a.y);
+                s += &format!(", away ({}, {})", fixed(a.x, 3), fixed(a.y, 3));
             }
             if r.report.collision {
                 s += " (collision)";
@@ -412,10 +451,10 @@ fn describe(r: &ObstacleReading, step: &ObstacleStep, picture: Option<&Path>) ->
         _ => s += "no obstacle in view",
     }
     s += &format!(
-        "\nforce ({:.4}, {:.4}), magnitude {:.4} of {} (d0 {} {u})",
-        r.force.fx,
-        r.force.fy,
-        r.force.magnitude,
+        "\nforce ({}, {}) in the {axes}, magnitude {} of {} (d0 {} {u})",
+        fixed(r.force.fx, 4),
+        fixed(r.force.fy, 4),
+        fixed(r.force.magnitude, 4),
         step.options().force.max,
         step.options().force.influence
     );
@@ -425,9 +464,9 @@ fn describe(r: &ObstacleReading, step: &ObstacleStep, picture: Option<&Path>) ->
         d.len(),
         d.join(" ")
     );
-    let scan: Vec<String> = r.report.scan.ranges.iter().map(|&v| opt(v)).collect();
+    let scan: Vec<String> = r.report.scan.ranges.iter().map(|&v| range(v)).collect();
     s += &format!(
-        "\nscan of {} sectors from {:.1}° every {:.1}° ({u}, - = none): {}",
+        "\nscan of {} sectors from {:.1}° every {:.1}° ({axes}; {u}, - = no return): {}",
         scan.len(),
         r.report.scan.angle_min.to_degrees(),
         r.report.scan.angle_increment.to_degrees(),
@@ -443,6 +482,16 @@ fn describe(r: &ObstacleReading, step: &ObstacleStep, picture: Option<&Path>) ->
     s
 }
 
+/// `v` with `digits` decimals, a value that rounds to zero written without a sign.
+fn fixed(v: f32, digits: usize) -> String {
+    let text = format!("{v:.digits$}");
+    if text.starts_with('-') && text[1..].chars().all(|c| c == '0' || c == '.') {
+        text[1..].to_string()
+    } else {
+        text
+    }
+}
+
 /// The sequence: one JSON line per frame with the smoothed force, and the datagrams.
 fn sequence(args: &Args) -> anyhow::Result<ExitCode> {
     let files = frame_files(&args.frames)?;
@@ -450,7 +499,6 @@ fn sequence(args: &Args) -> anyhow::Result<ExitCode> {
         Some(addr) => Some(open_udp(addr)?),
         None => None,
     };
-    let dt = (1.0 / args.fps) as f32;
     let mut filter = ForceFilter::new(&SmoothingOptions::default())?;
     let (mut ws, mut reading) = (ObstacleWorkspace::new(), ObstacleReading::new());
     let mut step: Option<(ObstacleStep, (usize, usize))> = None;
@@ -474,11 +522,13 @@ fn sequence(args: &Args) -> anyhow::Result<ExitCode> {
             );
         }
         step.from_frame_into(&grey, &mut ws, &mut reading)?;
-        let smoothed = filter.update(reading.force, dt)?;
+        // The frame's timestamp: its number over the frame rate (files carry no clock).
+        let t = i as f64 / args.fps;
+        let smoothed = filter.update_at(reading.force, t)?;
         let sample = ForceSample {
             frame: i,
             path: path.clone(),
-            t: i as f64 / args.fps,
+            t,
             force: smoothed,
             raw: reading.force,
             clearance: reading.report.clearance,

@@ -11,8 +11,8 @@ use imageproc::rect::Rect;
 use crate::font::{draw_text, text_width};
 use crate::hri::{HriFrame, Shown};
 use crate::plane::Plane;
-use crate::robot::picture::{draw_footprint, draw_force_arrow};
-use crate::robot::step::ObstacleStep;
+use crate::robot::ObstacleStep;
+use crate::robot::{draw_footprint, draw_force_arrow};
 
 const EDGE: Rgb<u8> = Rgb([230, 40, 40]);
 const KNOWN: Rgb<u8> = Rgb([40, 220, 60]);

@@ -24,7 +24,7 @@
 //! ```no_run
 //! # fn main() -> wavegate::Result<()> {
 //! use wavegate::hri::{Hri, HriOptions, Shown};
-//! use wavegate::robot::footprint::{Footprint, Point};
+//! use wavegate::robot::{Footprint, Point};
 //! use wavegate::{AuditPolicy, Checkpoint, CheckpointOptions, Gallery, Key};
 //!
 //! let gallery = Gallery::open("staff", &Key::resolve(None)?)?;
@@ -56,11 +56,11 @@ use crate::gallery::{
 };
 use crate::matcher::StaffId;
 use crate::plane::Plane;
-use crate::robot::footprint::{Footprint, Point};
-use crate::robot::force::Force;
-use crate::robot::obstacles::Units;
-use crate::robot::smoothing::{ForceFilter, SmoothingOptions};
-use crate::robot::step::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
+use crate::robot::Force;
+use crate::robot::Units;
+use crate::robot::{Footprint, Point};
+use crate::robot::{ForceFilter, SmoothingOptions};
+use crate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 use crate::teleop::FrameKind;
 use identity::{IdentityOptions, IdentitySmoother, Observation, Vote};
 

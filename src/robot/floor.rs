@@ -6,8 +6,26 @@
 //! the floor point `(X, Y) = (h₀x + h₁y + h₂, h₃x + h₄y + h₅) / (h₆x + h₇y + h₈)` in metres.
 //! Cell `(i, j)` of the grid is the square of side `cell` whose centre is
 //! `(x_min + (i + ½)·cell, y_min + (j + ½)·cell)`: grid columns follow the floor's X, rows
-//! its Y. Obstacles are assumed to touch the floor where their edges are seen (the usual
-//! inverse-perspective assumption).
+//! its Y. The floor frame is taken as right-handed with Z up (seen from above, +X turns
+//! counter-clockwise to +Y), as [`crate::robot::frames`] needs for the robot's heading.
+//!
+//! # The camera's side of the horizon
+//! `H` and `−H` are the same map; which sign is "in front of the camera" (w > 0) is decided
+//! at a pixel known to see the floor ([`FloorPixel`], by default the bottom centre of the
+//! image: a downward camera sees floor everywhere, a forward one at the bottom). Pixels on
+//! or above the horizon line (w ≤ 0) are clipped: they have no floor point. With the horizon
+//! in view the image's floor footprint is unbounded, so the grid needs a rectangle
+//! ([`FloorExtent::Rect`]), which may hold the robot even where the camera does not see
+//! (nothing is known there: no obstacle).
+//!
+//! # Ground contact
+//! The homography is only right for points on the floor. An obstacle's edges above its foot
+//! (a table's top) would be projected beyond it, reported farther than its foot: the unsafe
+//! direction. With [`GroundContact::LowestInColumn`] only the lowest obstacle pixel of each
+//! image column (below the horizon) is projected: where the obstacle meets the floor, the
+//! nearest point along that column's ray. [`GroundContact::Auto`] (the default) takes it for
+//! a perspective homography and projects every pixel for an affine one (a camera looking
+//! straight down, where every obstacle pixel is where it is).
 //!
 //! The warp marks a cell when an obstacle pixel's centre falls in it (forward: no gaps where
 //! pixels are larger than cells, in the distance) or when the pixel nearest to the cell's
@@ -22,8 +40,14 @@ use crate::plane::Plane;
 use crate::robot::footprint::Point;
 use crate::robot::obstacles::{GridFrame, Units};
 
-/// Cell index of a pixel (or pixel index of a cell) that has none.
+/// Cell index of a pixel (or pixel index of a cell) that has none: on or above the horizon.
 const NONE: u32 = u32::MAX;
+
+/// Cell index of a pixel below the horizon whose floor point lies outside the grid.
+const OUTSIDE: u32 = u32::MAX - 1;
+
+/// A pixel on the horizon: |w| below this fraction of the largest |w| at the image corners.
+const HORIZON: f64 = 1e-9;
 
 /// The largest floor grid, in cells (16 million: 4096 × 4096).
 pub const MAX_FLOOR_CELLS: usize = 1 << 24;
@@ -52,8 +76,9 @@ impl Homography {
                 expected: "nine finite numbers",
             });
         }
-        // H and −H are the same map; take the sign that gives w > 0 at the image origin
-        // (a camera in front of the floor), so that w ≤ 0 means "beyond the horizon".
+        // H and −H are the same map; provisionally take the sign that gives w > 0 at the
+        // image origin; `FloorMap::new` re-orients it at a pixel known to see the floor
+        // (`oriented_at`), which is what decides for a forward camera.
         let sign = if h[8] < 0.0 { -1.0 } else { 1.0 };
         let forward = Matrix3::from_row_slice(&h) * sign;
         let scale = h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -105,6 +130,35 @@ impl Homography {
         })
     }
 
+    /// This homography with the sign that puts image point `(x, y)` in front of the camera
+    /// (w > 0): that point is known to see the floor. Fails when it lies on the horizon.
+    pub fn oriented_at(&self, x: f64, y: f64) -> Result<Self> {
+        let w = (self.forward * Vector3::new(x, y, 1.0)).z;
+        let scale = self.forward.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let size = 1.0 + x.abs() + y.abs();
+        if !w.is_finite() || w.abs() <= HORIZON * scale * size {
+            return Err(Error::Parameter {
+                name: "floor pixel",
+                value: format!("({x}, {y}), on the homography's horizon"),
+                expected: "a pixel that sees the floor, below the horizon",
+            });
+        }
+        if w > 0.0 {
+            return Ok(*self);
+        }
+        Ok(Homography {
+            forward: -self.forward,
+            inverse: -self.inverse,
+        })
+    }
+
+    /// Whether the homography is affine (no perspective: a camera looking straight down).
+    pub fn is_affine(&self) -> bool {
+        let f = &self.forward;
+        let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        f[(2, 0)].abs() <= 1e-12 * scale && f[(2, 1)].abs() <= 1e-12 * scale
+    }
+
     /// The floor point of image point `(x, y)`; `None` on or beyond the horizon.
     pub fn image_to_floor(&self, x: f64, y: f64) -> Option<(f64, f64)> {
         apply(&self.forward, x, y)
@@ -123,20 +177,64 @@ fn apply(m: &Matrix3<f64>, x: f64, y: f64) -> Option<(f64, f64)> {
     (v.z > 1e-12).then(|| (v.x / v.z, v.y / v.z))
 }
 
-/// The floor grid's cell size and extent.
+/// The floor grid's cell size and extent, the pixel that decides the horizon's side and
+/// the ground-contact rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FloorGridOptions {
     /// Side of one square cell, in metres (positive).
     pub cell: f64,
     /// Which part of the floor the grid covers.
     pub extent: FloorExtent,
+    /// A pixel known to see the floor (decides which side of the horizon is floor).
+    pub floor_pixel: FloorPixel,
+    /// Which obstacle pixels are projected.
+    pub contact: GroundContact,
+}
+
+impl FloorGridOptions {
+    /// Cells of `cell` metres over `extent`, the bottom-centre pixel as the floor pixel,
+    /// [`GroundContact::Auto`].
+    pub fn new(cell: f64, extent: FloorExtent) -> Self {
+        FloorGridOptions {
+            cell,
+            extent,
+            floor_pixel: FloorPixel::BottomCentre,
+            contact: GroundContact::Auto,
+        }
+    }
+}
+
+/// A pixel known to see the floor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FloorPixel {
+    /// The bottom centre of the image (any upright camera that sees the floor at all).
+    BottomCentre,
+    /// A given pixel.
+    At {
+        /// Column.
+        x: f64,
+        /// Row.
+        y: f64,
+    },
+}
+
+/// Which obstacle pixels the warp projects onto the floor (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GroundContact {
+    /// [`GroundContact::LowestInColumn`] for a perspective homography,
+    /// [`GroundContact::EveryPixel`] for an affine one.
+    Auto,
+    /// Only the lowest obstacle pixel of each image column, below the horizon.
+    LowestInColumn,
+    /// Every obstacle pixel below the horizon.
+    EveryPixel,
 }
 
 /// Which part of the floor the grid covers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FloorExtent {
     /// The bounding box of the image's floor footprint (the four image corners, which must
-    /// all lie below the horizon).
+    /// all lie below the horizon: with the horizon in view, give a rectangle).
     Image,
     /// A given rectangle of the floor, in metres.
     Rect {
@@ -161,6 +259,21 @@ pub struct FloorMap {
     cell_of_pixel: Vec<u32>,
     /// Per cell, the image pixel nearest to its centre.
     pixel_of_cell: Vec<u32>,
+    /// The ground-contact rule, resolved.
+    lowest_only: bool,
+}
+
+/// What [`FloorMap::warp_into`] reuses from frame to frame: the contact row of each column.
+#[derive(Clone, Debug, Default)]
+pub struct FloorWorkspace {
+    lowest: Vec<u32>,
+}
+
+impl FloorWorkspace {
+    /// An empty workspace (it grows on first use).
+    pub fn new() -> Self {
+        Self::default()
+    }
 }
 
 impl FloorMap {
@@ -187,6 +300,16 @@ impl FloorMap {
                 got: format!("{width}x{height}"),
             });
         }
+        let (px, py) = match options.floor_pixel {
+            FloorPixel::BottomCentre => (((width - 1) / 2) as f64, (height - 1) as f64),
+            FloorPixel::At { x, y } => (x, y),
+        };
+        let homography = &homography.oriented_at(px, py)?;
+        let lowest_only = match options.contact {
+            GroundContact::Auto => !homography.is_affine(),
+            GroundContact::LowestInColumn => true,
+            GroundContact::EveryPixel => false,
+        };
         let (x_min, y_min, x_max, y_max) = match options.extent {
             FloorExtent::Rect {
                 x_min,
@@ -215,7 +338,8 @@ impl FloorMap {
                                 name: "homography",
                                 value: format!("image corner ({x}, {y})"),
                                 expected: "every image corner below the horizon (mapped onto \
-                                       the floor in front of the camera)",
+                                       the floor in front of the camera); with the horizon in \
+                                       view give the floor rectangle (--floor-rect)",
                             })?;
                     b = (b.0.min(fx), b.1.min(fy), b.2.max(fx), b.3.max(fy));
                 }
@@ -244,9 +368,12 @@ impl FloorMap {
             for x in 0..width {
                 if let Some((fx, fy)) = homography.image_to_floor(x as f64, y as f64) {
                     let (i, j) = ((fx - x_min) / cell, (fy - y_min) / cell);
-                    if i >= 0.0 && j >= 0.0 && i < gw as f64 && j < gh as f64 {
-                        cell_of_pixel[y * width + x] = (j as usize * gw + i as usize) as u32;
-                    }
+                    cell_of_pixel[y * width + x] =
+                        if i >= 0.0 && j >= 0.0 && i < gw as f64 && j < gh as f64 {
+                            (j as usize * gw + i as usize) as u32
+                        } else {
+                            OUTSIDE
+                        };
                 }
             }
         }
@@ -271,7 +398,13 @@ impl FloorMap {
             grid,
             cell_of_pixel,
             pixel_of_cell,
+            lowest_only,
         })
+    }
+
+    /// Whether only the lowest obstacle pixel of each column is projected.
+    pub fn lowest_in_column(&self) -> bool {
+        self.lowest_only
     }
 
     /// The floor grid (size, cell, origin, units = metres).
@@ -289,8 +422,15 @@ impl FloorMap {
         self.image
     }
 
-    /// Warps an image obstacle mask (nonzero = obstacle) onto the floor grid (0/255).
-    pub fn warp_into(&self, mask: &Plane<u8>, out: &mut Plane<u8>) -> Result<()> {
+    /// Warps an image obstacle mask (nonzero = obstacle) onto the floor grid (0/255): every
+    /// obstacle pixel below the horizon, or only each column's lowest one (see the module
+    /// docs). Allocates nothing once `ws` and `out` have grown.
+    pub fn warp_into(
+        &self,
+        mask: &Plane<u8>,
+        ws: &mut FloorWorkspace,
+        out: &mut Plane<u8>,
+    ) -> Result<()> {
         if mask.dims() != self.image {
             return Err(Error::Shape {
                 what: "obstacle mask for the floor map",
@@ -301,14 +441,43 @@ impl FloorMap {
         crate::edges::fit(out, self.grid.width, self.grid.height, 0);
         let cells = out.data_mut();
         cells.fill(0);
-        for (&m, &c) in mask.data().iter().zip(&self.cell_of_pixel) {
-            if m != 0 && c != NONE {
-                cells[c as usize] = 255;
+        let (w, h) = self.image;
+        if !self.lowest_only {
+            for (&m, &c) in mask.data().iter().zip(&self.cell_of_pixel) {
+                if m != 0 && c < OUTSIDE {
+                    cells[c as usize] = 255;
+                }
+            }
+            let pixels = mask.data();
+            for (o, &p) in cells.iter_mut().zip(&self.pixel_of_cell) {
+                if p != NONE && pixels[p as usize] != 0 {
+                    *o = 255;
+                }
+            }
+            return Ok(());
+        }
+        // The contact row of every column: its lowest obstacle pixel below the horizon.
+        ws.lowest.clear();
+        ws.lowest.resize(w, NONE);
+        for y in (0..h).rev() {
+            let row = mask.row(y);
+            let of = &self.cell_of_pixel[y * w..(y + 1) * w];
+            for ((lowest, &m), &c) in ws.lowest.iter_mut().zip(row).zip(of) {
+                if *lowest == NONE && m != 0 && c != NONE {
+                    *lowest = y as u32;
+                }
             }
         }
-        let pixels = mask.data();
+        for (x, &y) in ws.lowest.iter().enumerate() {
+            if y != NONE {
+                let c = self.cell_of_pixel[y as usize * w + x];
+                if c < OUTSIDE {
+                    cells[c as usize] = 255;
+                }
+            }
+        }
         for (o, &p) in cells.iter_mut().zip(&self.pixel_of_cell) {
-            if p != NONE && pixels[p as usize] != 0 {
+            if p != NONE && ws.lowest[p as usize % w] == (p as usize / w) as u32 {
                 *o = 255;
             }
         }
@@ -338,40 +507,38 @@ mod tests {
     fn a_scaling_maps_pixels_onto_cells() {
         // 1 px = 1 cm, cell = 1 cm: the warp is the identity.
         let h = Homography::new([0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 1.0]).unwrap();
-        let opts = FloorGridOptions {
-            cell: 0.01,
-            extent: FloorExtent::Rect {
+        let opts = FloorGridOptions::new(
+            0.01,
+            FloorExtent::Rect {
                 x_min: -0.005,
                 y_min: -0.005,
                 x_max: 0.195,
                 y_max: 0.095,
             },
-        };
+        );
         let map = FloorMap::new(&h, 20, 10, &opts).unwrap();
         assert_eq!((map.grid().width, map.grid().height), (20, 10));
+        assert!(
+            !map.lowest_in_column(),
+            "an affine map projects every pixel"
+        );
         let mask = Plane::from_fn(20, 10, |x, y| u8::from((x * 7 + y * 3) % 5 == 0) * 255);
-        let mut out = Plane::new(0, 0);
-        map.warp_into(&mask, &mut out).unwrap();
+        let (mut ws, mut out) = (FloorWorkspace::new(), Plane::new(0, 0));
+        map.warp_into(&mask, &mut ws, &mut out).unwrap();
         assert_eq!(out, mask);
-        assert!(map.warp_into(&Plane::new(3, 3), &mut out).is_err());
+        assert!(map.warp_into(&Plane::new(3, 3), &mut ws, &mut out).is_err());
     }
 
     #[test]
     fn bad_grids_are_refused() {
         let h = Homography::new([0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 1.0]).unwrap();
         for cell in [0.0, -1.0, f64::NAN, 1e-9] {
-            let opts = FloorGridOptions {
-                cell,
-                extent: FloorExtent::Image,
-            };
+            let opts = FloorGridOptions::new(cell, FloorExtent::Image);
             assert!(FloorMap::new(&h, 20, 10, &opts).is_err(), "{cell}");
         }
         // The top of the image beyond the horizon.
         let tilted = Homography::new([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -0.2, 1.0]).unwrap();
-        let opts = FloorGridOptions {
-            cell: 0.1,
-            extent: FloorExtent::Image,
-        };
+        let opts = FloorGridOptions::new(0.1, FloorExtent::Image);
         assert!(FloorMap::new(&tilted, 20, 10, &opts).is_err());
     }
 }

@@ -171,13 +171,27 @@ impl Footprint {
         }
     }
 
-    /// The points that must lie inside the grid: the point, the circle's centre, or every
-    /// polygon vertex.
-    pub fn anchor_points(&self) -> Vec<Point> {
+    /// The smallest axis-aligned box holding the whole footprint: `(min, max)` corners (the
+    /// point itself; the disc's centre ± radius; the polygon's vertices' extremes).
+    pub fn bounds(&self) -> (Point, Point) {
         match self {
-            Footprint::Point(p) => vec![*p],
-            Footprint::Circle { centre, .. } => vec![*centre],
-            Footprint::Polygon(v) => v.clone(),
+            Footprint::Point(p) => (*p, *p),
+            Footprint::Circle { centre, radius } => (
+                Point::new(centre.x - radius, centre.y - radius),
+                Point::new(centre.x + radius, centre.y + radius),
+            ),
+            Footprint::Polygon(v) => v.iter().fold(
+                (
+                    Point::new(f32::MAX, f32::MAX),
+                    Point::new(f32::MIN, f32::MIN),
+                ),
+                |(lo, hi), p| {
+                    (
+                        Point::new(lo.x.min(p.x), lo.y.min(p.y)),
+                        Point::new(hi.x.max(p.x), hi.y.max(p.y)),
+                    )
+                },
+            ),
         }
     }
 }

@@ -10,15 +10,42 @@
 //! and 0 for `d ≥ d0`. Then the dead zone `z` is subtracted and the result capped:
 //! `clamp(law(d) − z, 0, max)`, so that the force is zero beyond `d0`, grows as `d` falls,
 //! never exceeds `max`, and is continuous in `d` (the subtraction, unlike a cut-off, leaves
-//! no jump). The direction pushes away from the obstacle: along the report's `away` vector
-//! ([`Combine::Nearest`]), or the sum over the scan's sectors of each sector's magnitude
-//! pointing away from its bearing, capped at `max` ([`Combine::Sectors`]).
+//! no jump).
 //!
-//! The force is in the grid's frame (image: x to the right, y downwards) and in the
-//! joystick's force unit, `max` being full scale.
+//! # Direction
+//! * [`Combine::Sectors`] (the default): the repulsion summed around the robot. Each of the K
+//!   scan sectors takes the strongest `magnitude(clearance)` of the obstacle cells near its
+//!   bearing, every cell shared between the two sectors that bracket its bearing with linear
+//!   weights ([`Robot::sector_push_into`]), and pushes along the opposite of its bearing,
+//!   weighted by its angular width `2π/K` over 2: the sum is a Riemann sum of
+//!   `½ ∫ magnitude(clearance(θ)) (−cos θ, −sin θ) dθ`, so K does not change it (beyond the
+//!   sum's discretisation), a wall filling the half-turn in front of the robot at one
+//!   clearance pushes with the law's magnitude, and the vector moves continuously with the
+//!   robot: across a symmetric corridor it passes through zero on the medial axis. Capped at
+//!   `max`.
+//! * [`Combine::Nearest`]: the nearest obstacle only, along the report's `away`. Its
+//!   direction jumps where two obstacles are equally near (180° on a corridor's medial
+//!   axis): which one counts is the feature transform's tie rule
+//!   ([`crate::robot::distance`]).
+//!
+//! # Contact
+//! With an obstacle touching or inside the footprint (`collision`), the force is full scale
+//! (`max`), pushing: away from the nearest obstacle when it is not at the reference point;
+//! else along the sectors' sum when it is at least 1% of full scale (the side the obstacle
+//! lies on); else along the last direction pushed (kept in the [`ForceWorkspace`] from
+//! earlier frames); else backwards (base frame) or towards the camera (image +y, floor −Y).
+//!
+//! The force is in the report's [`Axes`]: the robot's base frame (REP 103: x forward, y left)
+//! when the robot has a heading, else the grid's axes; in the joystick's force unit, `max`
+//! being full scale. A zero component is `+0.0`, never `-0.0`.
 
 use crate::error::{Error, Result};
+use crate::plane::Plane;
+use crate::robot::frames::Axes;
 use crate::robot::obstacles::{ObstacleReport, Robot};
+
+/// Below this fraction of full scale, the sectors' sum gives no side at contact.
+const SIDE_FRACTION: f32 = 0.01;
 
 /// The repulsive law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -30,13 +57,14 @@ pub enum ForceLaw {
     Ramp,
 }
 
-/// Which obstacles push.
+/// Which obstacles push (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Combine {
-    /// Only the nearest obstacle, along the direction away from it.
+    /// Only the nearest obstacle, along the direction away from it (jumps where two are
+    /// equally near).
     Nearest,
-    /// Every scan sector, each pushing away from its bearing with its own clearance.
+    /// The repulsion of every sector, weighted by its angular width (continuous).
     Sectors,
 }
 
@@ -60,7 +88,7 @@ pub struct ForceOptions {
 
 impl Default for ForceOptions {
     /// Khatib, `d0` = 100 (pixels), full scale 1 reached at a quarter of `d0`, dead zone
-    /// 0.01, nearest obstacle only.
+    /// 0.01, every sector.
     fn default() -> Self {
         ForceOptions::for_influence(ForceLaw::Khatib, 100.0)
     }
@@ -68,7 +96,7 @@ impl Default for ForceOptions {
 
 impl ForceOptions {
     /// The defaults for influence distance `d0` (full scale 1 reached at `d0 / 4`, dead zone
-    /// 0.01, nearest obstacle only).
+    /// 0.01, every sector).
     pub fn for_influence(law: ForceLaw, d0: f32) -> Self {
         let mut o = ForceOptions {
             law,
@@ -76,7 +104,7 @@ impl ForceOptions {
             influence: d0,
             dead_zone: 0.01,
             max: 1.0,
-            combine: Combine::Nearest,
+            combine: Combine::Sectors,
         };
         o.gain = o.gain_saturating_at(0.25 * d0);
         o
@@ -141,61 +169,120 @@ impl ForceOptions {
         (raw - self.dead_zone).clamp(0.0, self.max)
     }
 
-    /// The force for one report of `robot` (whose sector bearings it needs).
-    pub fn force(&self, report: &ObstacleReport, robot: &Robot) -> Force {
-        match self.combine {
+    /// The force of one frame: `report` is `robot`'s measure of `mask` (the grid's obstacle
+    /// mask); `ws` keeps the sector buffer and the last direction pushed (see the module
+    /// docs). Allocates nothing once `ws` has grown.
+    pub fn force_into(
+        &self,
+        report: &ObstacleReport,
+        robot: &Robot,
+        mask: &Plane<u8>,
+        ws: &mut ForceWorkspace,
+    ) -> Force {
+        let axes = robot.axes().axes;
+        robot.sector_push_into(mask, |c| self.magnitude(c), &mut ws.push);
+        let weight = 0.5 * std::f32::consts::TAU / ws.push.len().max(1) as f32;
+        let (mut sx, mut sy) = (0.0f32, 0.0f32);
+        for (&m, &a) in ws.push.iter().zip(robot.bearings()) {
+            if m > 0.0 {
+                sx -= weight * m * a.cos();
+                sy -= weight * m * a.sin();
+            }
+        }
+        let (fx, fy) = match self.combine {
             Combine::Nearest => match (report.clearance, report.away) {
                 (Some(d), Some(away)) => {
                     let m = self.magnitude(d);
-                    Force::new(m * away.x, m * away.y)
+                    (m * away.x, m * away.y)
                 }
-                // An obstacle on the reference point: full force, no direction to give.
-                _ => Force::new(0.0, 0.0),
+                _ => (0.0, 0.0),
             },
             Combine::Sectors => {
-                let (mut fx, mut fy) = (0.0f32, 0.0f32);
-                for (c, &a) in report.sector_clearance.iter().zip(robot.bearings()) {
-                    if let Some(d) = c {
-                        let m = self.magnitude(*d);
-                        fx -= m * a.cos();
-                        fy -= m * a.sin();
-                    }
-                }
-                let n = fx.hypot(fy);
+                let n = sx.hypot(sy);
                 let scale = if n > self.max { self.max / n } else { 1.0 };
-                Force::new(fx * scale, fy * scale)
+                (sx * scale, sy * scale)
             }
+        };
+        if !report.collision {
+            let n = fx.hypot(fy);
+            if n > 0.0 {
+                ws.last_direction = Some((fx / n, fy / n));
+            }
+            return Force::new(fx, fy, axes);
         }
+        // Contact: full scale, in the first direction that says which way is away.
+        let side = sx.hypot(sy);
+        let direction = if let Some(a) = report.away {
+            (a.x, a.y)
+        } else if side >= SIDE_FRACTION * self.max {
+            (sx / side, sy / side)
+        } else if let Some(d) = ws.last_direction {
+            d
+        } else {
+            robot.axes().backwards()
+        };
+        ws.last_direction = Some(direction);
+        Force::new(self.max * direction.0, self.max * direction.1, axes)
+    }
+}
+
+/// What [`ForceOptions::force_into`] keeps from frame to frame: the per-sector repulsion
+/// buffer and the last direction pushed (for contact).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ForceWorkspace {
+    push: Vec<f32>,
+    last_direction: Option<(f32, f32)>,
+}
+
+impl ForceWorkspace {
+    /// An empty workspace, with no direction pushed yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The unit direction of the last nonzero force, in the force's axes.
+    pub fn last_direction(&self) -> Option<(f32, f32)> {
+        self.last_direction
+    }
+
+    /// Forgets the last direction (for example when the robot was moved by hand).
+    pub fn forget_direction(&mut self) {
+        self.last_direction = None;
     }
 }
 
 /// A force on the joystick.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Force {
-    /// Horizontal component (grid +x).
+    /// First component: forward in the base frame (image or floor +x without a heading).
     pub fx: f32,
-    /// Vertical component (grid +y).
+    /// Second component: left in the base frame (image +y, that is down, or floor +Y
+    /// without a heading).
     pub fy: f32,
     /// Length of `(fx, fy)`.
     pub magnitude: f32,
+    /// The axes of `fx` and `fy`.
+    pub axes: Axes,
 }
 
 impl Force {
-    /// The force `(fx, fy)` with its magnitude.
-    pub fn new(fx: f32, fy: f32) -> Self {
+    /// The force `(fx, fy)` in `axes`, with its magnitude; a zero component is stored as
+    /// `+0.0` (so that nothing prints `-0`).
+    pub fn new(fx: f32, fy: f32, axes: Axes) -> Self {
+        // `-0.0 + 0.0` is `+0.0`; every other value is unchanged.
+        let (fx, fy) = (fx + 0.0, fy + 0.0);
         Force {
             fx,
             fy,
             magnitude: fx.hypot(fy),
+            axes,
         }
     }
 
-    /// No force.
-    pub const ZERO: Force = Force {
-        fx: 0.0,
-        fy: 0.0,
-        magnitude: 0.0,
-    };
+    /// No force, in `axes`.
+    pub fn zero(axes: Axes) -> Self {
+        Force::new(0.0, 0.0, axes)
+    }
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use crate::robot::force::Force;
+use crate::robot::frames::Axes;
 use crate::robot::obstacles::Units;
 
 /// One frame of a sequence: the smoothed force the joystick renders, beside the raw one.
@@ -13,7 +14,8 @@ pub struct ForceSample {
     pub frame: usize,
     /// The frame's file.
     pub path: PathBuf,
-    /// Time of the frame in seconds from the first (frame / frame rate).
+    /// Time of the frame in seconds from the first (its timestamp; frame / frame rate for
+    /// files).
     pub t: f64,
     /// The smoothed, rate-limited force (what the joystick renders).
     pub force: Force,
@@ -32,12 +34,15 @@ pub struct HapticDatagram {
     pub frame: usize,
     /// Time of the frame in seconds from the first.
     pub t: f64,
-    /// Horizontal force component.
+    /// First force component (forward in the base frame; image or floor +x without a
+    /// heading).
     pub fx: f32,
-    /// Vertical force component.
+    /// Second force component (left in the base frame; image or floor +y without a heading).
     pub fy: f32,
     /// Force magnitude.
     pub magnitude: f32,
+    /// The axes of `fx` and `fy`.
+    pub axes: Axes,
 }
 
 impl HapticDatagram {
@@ -49,6 +54,7 @@ impl HapticDatagram {
             fx: sample.force.fx,
             fy: sample.force.fy,
             magnitude: sample.force.magnitude,
+            axes: sample.force.axes,
         }
     }
 }

@@ -1,22 +1,55 @@
 //! The robot: obstacle distances from the wavelet edges and joystick force feedback.
 //!
-//! * [`distance`]: the exact Euclidean distance transform with its feature transform;
-//! * [`mask`]: which edges are obstacles (strength and chain length);
-//! * [`footprint`]: the robot's shape (point, circle, polygon);
-//! * [`obstacles`]: clearance, nearest point, distance matrix, polar scan;
-//! * [`floor`]: the image-to-floor homography and the bird's-eye grid (metres);
-//! * [`force`]: the repulsive force law; [`smoothing`]: its One-Euro filter and rate limit;
-//! * [`haptics`]: the per-frame force records of a sequence and their UDP datagram;
-//! * [`step`]: all of it for one frame, allocation-free with an [`step::ObstacleWorkspace`];
-//! * [`picture`]: the distance field drawn with edges, footprint, scan and force.
+//! The entry points are re-exported here:
+//! * [`ObstacleStep`]: all of it for one frame (edges → obstacle mask → floor grid → exact
+//!   distance transform → clearance, distance matrix, polar scan → force), allocation-free
+//!   with an [`ObstacleWorkspace`];
+//! * [`distance_transform`]: the exact Euclidean distance transform with its feature
+//!   transform (ties documented there);
+//! * [`Footprint`] and [`RobotOptions`]: the robot's shape, its control points, scan
+//!   sectors and [`Heading`]; [`Axes`]: REP 103's base frame, or the image's axes, named;
+//! * [`Robot`]: clearance, nearest point, distance matrix, [`PolarScan`];
+//! * [`FloorMap`]: the image-to-floor [`Homography`], the horizon and the ground-contact
+//!   rule, the bird's-eye grid (metres);
+//! * [`ForceOptions`]: the repulsive force law, summed over sectors, full scale at contact;
+//!   [`ForceFilter`]: its One-Euro smoothing with attack and release, on measured time;
+//! * [`ForceSample`] / [`HapticDatagram`]: the per-frame force records of a sequence;
+//! * [`render`]: the distance field drawn with edges, footprint, scan and force.
 
-pub mod distance;
-pub mod floor;
-pub mod footprint;
-pub mod force;
-pub mod haptics;
-pub mod mask;
-pub mod obstacles;
-pub mod picture;
-pub mod smoothing;
-pub mod step;
+mod distance;
+mod floor;
+mod footprint;
+mod force;
+mod frames;
+mod haptics;
+mod mask;
+mod obstacles;
+mod picture;
+mod smoothing;
+mod step;
+
+pub use distance::{
+    DistanceField, DistanceWorkspace, MAX_SIDE, NO_DISTANCE, NO_FEATURE, Pixel, distance_transform,
+    distance_transform_into,
+};
+pub use floor::{
+    FloorExtent, FloorGridOptions, FloorMap, FloorPixel, FloorWorkspace, GroundContact, Homography,
+    MAX_FLOOR_CELLS,
+};
+pub use footprint::{Footprint, Point};
+pub use force::{Combine, Force, ForceLaw, ForceOptions, ForceWorkspace};
+pub use frames::{Axes, AxesBasis, Heading};
+pub use haptics::{ForceSample, HapticDatagram};
+pub use mask::{
+    MaskStats, ObstacleMaskOptions, ObstacleMaskWorkspace, obstacle_mask_from_binary_into,
+    obstacle_mask_from_edge_map_into, obstacle_mask_from_frame_into,
+};
+pub use obstacles::{
+    GridFrame, MAX_SECTORS, MeasureWorkspace, ObstacleReport, PolarScan, Robot, RobotOptions, Units,
+};
+pub use picture::{
+    ARROW, FOOTPRINT, OBSTACLE, RAY, draw_footprint, draw_force_arrow, draw_robot_force_arrow,
+    ramp, render,
+};
+pub use smoothing::{ForceFilter, SmoothingOptions};
+pub use step::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};

@@ -5,8 +5,11 @@
 //!
 //! Everything is read from one exact distance transform of the mask ([`super::distance`]).
 //! Distances are in the grid's [`Units`]: pixels for an image mask, metres for a floor grid
-//! ([`super::floor`]). Angles are measured at the footprint's centre from the grid's +x axis
-//! towards +y (in an image, +y points down: clockwise on the screen).
+//! ([`super::floor`]). Directions (the scan's angles, `away`, the force) are in the report's
+//! [`Axes`]: the robot's base frame of REP 103 (x forward, y left, angles counter-clockwise
+//! from forward) when [`RobotOptions::heading`] is given, else the grid's own axes (an
+//! image's: angles from +x towards +y, clockwise on the screen), named as such. Points
+//! (`nearest`, the control points) stay in grid coordinates, for pictures.
 //!
 //! Exactness: a point and a circle with integer centre get exact clearances (the square root
 //! of an integer squared distance, minus the radius); a polygon's clearance is the smallest
@@ -18,6 +21,7 @@ use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::robot::distance::{DistanceField, DistanceWorkspace, distance_transform_into};
 use crate::robot::footprint::{Footprint, Point};
+use crate::robot::frames::{Axes, AxesBasis, Heading};
 
 /// The unit of distances in a report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -84,13 +88,17 @@ impl GridFrame {
     }
 }
 
-/// How many control points and scan sectors a [`Robot`] measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How many control points and scan sectors a [`Robot`] measures, and which way it faces.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotOptions {
     /// Control points on the footprint's outline (the paper's distance matrix). Default 16.
     pub control_points: usize,
     /// Sectors of the polar scan. Default 16 (22.5° each).
     pub sectors: usize,
+    /// The robot's heading on the grid ([`crate::robot::frames`]): with it the scan, `away`
+    /// and the force are in the robot's base frame (REP 103); without it (the default) in the
+    /// grid's own axes, and the report says so.
+    pub heading: Option<Heading>,
 }
 
 impl Default for RobotOptions {
@@ -98,6 +106,7 @@ impl Default for RobotOptions {
         RobotOptions {
             control_points: 16,
             sectors: 16,
+            heading: None,
         }
     }
 }
@@ -105,11 +114,15 @@ impl Default for RobotOptions {
 /// The most sectors a scan may have.
 pub const MAX_SECTORS: usize = 4096;
 
-/// A polar scan in the shape of a ROS `sensor_msgs/LaserScan`: `ranges[k]` is the distance
-/// from the footprint's centre to the nearest obstacle whose bearing is within half an
-/// increment of `angle_min + k · angle_increment`.
+/// A polar scan around the footprint's centre, shaped like a ROS `sensor_msgs/LaserScan`:
+/// `ranges[k]` is the distance to the nearest obstacle whose bearing is within half an
+/// increment of `angle_min + k · angle_increment`. It is a REP 103 / REP 117 scan only when
+/// `axes` is [`Axes::Base`] (a heading was given); otherwise it is a polar scan in the grid's
+/// axes (image: angles from +x towards +y, clockwise on the screen), and `axes` says which.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct LaserScan {
+pub struct PolarScan {
+    /// The axes of the bearings.
+    pub axes: Axes,
     /// Bearing of the first sector (−π).
     pub angle_min: f32,
     /// Bearing of the last sector (π − angle_increment).
@@ -118,10 +131,26 @@ pub struct LaserScan {
     pub angle_increment: f32,
     /// Smallest range reported (0).
     pub range_min: f32,
-    /// Largest range possible: the grid's diagonal.
+    /// Largest range possible: the grid's diagonal, in units.
     pub range_max: f32,
-    /// Per sector, the range in units; `None` (JSON `null`) when the sector sees no obstacle.
-    pub ranges: Vec<Option<f32>>,
+    /// Per sector, the range in the report's units (metres with a floor map); `+inf` when the
+    /// sector sees no obstacle (REP 117's "no return"), written `null` in JSON, which has no
+    /// infinity.
+    #[serde(serialize_with = "infinite_as_null")]
+    pub ranges: Vec<f32>,
+}
+
+/// Writes `+inf` (and NaN) as JSON `null`, finite values as numbers.
+fn infinite_as_null<S: serde::Serializer>(
+    ranges: &[f32],
+    serializer: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    let mut seq = serializer.serialize_seq(Some(ranges.len()))?;
+    for r in ranges {
+        seq.serialize_element(&r.is_finite().then_some(*r))?;
+    }
+    seq.end()
 }
 
 /// What the robot sees in one mask.
@@ -137,17 +166,16 @@ pub struct ObstacleReport {
     /// The nearest obstacle point.
     pub nearest: Option<Point>,
     /// Unit vector from the nearest obstacle towards the footprint (the direction to move
-    /// away); `None` without an obstacle or when the obstacle is at the reference point.
+    /// away), in `axes`; `None` without an obstacle or when the obstacle is at the reference
+    /// point.
     pub away: Option<Point>,
+    /// The axes of `away`, the scan and the force.
+    pub axes: Axes,
     /// Per control point (see [`Robot::control_points`]), the distance to its nearest
     /// obstacle; `None` without an obstacle.
     pub distances: Vec<Option<f32>>,
     /// The polar scan.
-    pub scan: LaserScan,
-    /// Per sector, the clearance between the footprint's outline and the obstacle of that
-    /// sector (its range minus the footprint's extent along the sector's bearing, at least 0).
-    #[serde(skip)]
-    pub sector_clearance: Vec<Option<f32>>,
+    pub scan: PolarScan,
 }
 
 impl ObstacleReport {
@@ -159,8 +187,10 @@ impl ObstacleReport {
             collision: false,
             nearest: None,
             away: None,
+            axes: Axes::Image,
             distances: Vec::new(),
-            scan: LaserScan {
+            scan: PolarScan {
+                axes: Axes::Image,
                 angle_min: 0.0,
                 angle_max: 0.0,
                 angle_increment: 0.0,
@@ -168,7 +198,6 @@ impl ObstacleReport {
                 range_max: 0.0,
                 ranges: Vec::new(),
             },
-            sector_clearance: Vec::new(),
         }
     }
 }
@@ -184,7 +213,6 @@ impl Default for ObstacleReport {
 pub struct MeasureWorkspace {
     edt: DistanceWorkspace,
     field: DistanceField,
-    best: Vec<f32>,
 }
 
 impl MeasureWorkspace {
@@ -199,26 +227,37 @@ impl MeasureWorkspace {
     }
 }
 
-/// The robot prepared for one grid: footprint in cells, sector of every cell, control points
-/// and outline samples (the expensive geometry, once; per frame only look-ups).
+/// The robot prepared for one grid: footprint in cells, bearing, range and clearance of every
+/// cell, control points and outline samples (the expensive geometry, once; per frame only
+/// look-ups).
 #[derive(Clone, Debug)]
 pub struct Robot {
     footprint: Footprint,
     frame: GridFrame,
     centre: Point,
     options: RobotOptions,
-    sector_of: Vec<u16>,
+    basis: AxesBasis,
+    /// Per cell, its bearing from the centre in sector units: `(β − angle_min) / increment`,
+    /// in `[0, K)`.
+    position_of: Vec<f32>,
+    /// Per cell, its distance from the centre, in cells.
     range_of: Vec<f32>,
+    /// Per cell, its distance from the footprint's outline along its bearing (the range minus
+    /// the footprint's extent that way, 0 inside), in cells.
+    clearance_of: Vec<f32>,
     control: Vec<Point>,
     samples: Vec<Point>,
     interior: Vec<u32>,
-    extents: Vec<f32>,
     bearings: Vec<f32>,
 }
 
+/// A cell closer than this to the reference point (in cells) has no bearing.
+const AT_CENTRE: f32 = 1e-3;
+
 impl Robot {
     /// Prepares `footprint` (in the frame's units) on the grid `frame`; fails on a
-    /// malformed footprint, one outside the grid, or zero or too many points or sectors.
+    /// malformed footprint, one not wholly inside the grid (one rule for every shape: the
+    /// point, the whole disc, every polygon vertex), or zero or too many points or sectors.
     pub fn new(footprint: &Footprint, frame: &GridFrame, options: &RobotOptions) -> Result<Self> {
         footprint.validate()?;
         if options.sectors == 0 || options.sectors > MAX_SECTORS {
@@ -244,45 +283,64 @@ impl Robot {
             });
         }
         let cells = footprint.transformed(|p| frame.to_cells(p), 1.0 / frame.cell);
-        for (p, q) in footprint.anchor_points().iter().zip(cells.anchor_points()) {
-            let inside = q.x >= -0.5 && q.y >= -0.5 && q.x < w as f32 - 0.5 && q.y < h as f32 - 0.5;
-            if !inside {
-                let (ux, uy) = (frame.to_units(Point::new(-0.5, -0.5)), {
-                    frame.to_units(Point::new(w as f32 - 0.5, h as f32 - 0.5))
-                });
-                return Err(Error::Parameter {
-                    name: "footprint",
-                    value: format!(
-                        "({}, {}) {}, outside the grid x {}..{}, y {}..{}",
-                        p.x,
-                        p.y,
-                        frame.units.symbol(),
-                        ux.x,
-                        uy.x,
-                        ux.y,
-                        uy.y
-                    ),
-                    expected: "a footprint whose centre and vertices lie inside the image",
-                });
-            }
+        let (lo, hi) = cells.bounds();
+        let inside =
+            lo.x >= -0.5 && lo.y >= -0.5 && hi.x <= w as f32 - 0.5 && hi.y <= h as f32 - 0.5;
+        if !inside {
+            let (ulo, uhi) = footprint.bounds();
+            let (gx, gy) = (
+                frame.to_units(Point::new(-0.5, -0.5)),
+                frame.to_units(Point::new(w as f32 - 0.5, h as f32 - 0.5)),
+            );
+            return Err(Error::Parameter {
+                name: "footprint",
+                value: format!(
+                    "x {}..{}, y {}..{} {}, outside the grid x {}..{}, y {}..{}",
+                    ulo.x,
+                    uhi.x,
+                    ulo.y,
+                    uhi.y,
+                    frame.units.symbol(),
+                    gx.x,
+                    gy.x,
+                    gx.y,
+                    gy.y
+                ),
+                expected: "a footprint wholly inside the grid (the point, the whole disc, every \
+                           polygon vertex)",
+            });
         }
         let centre = cells.centre();
+        let basis = AxesBasis::new(frame, options.heading);
         let k = options.sectors;
         let inc = std::f32::consts::TAU / k as f32;
         let angle_min = -std::f32::consts::PI;
-        let mut sector_of = vec![0u16; w * h];
+        let mut position_of = vec![0f32; w * h];
         let mut range_of = vec![0f32; w * h];
+        let mut clearance_of = vec![0f32; w * h];
         for y in 0..h {
             for x in 0..w {
                 let (dx, dy) = (x as f32 - centre.x, y as f32 - centre.y);
-                let a = dy.atan2(dx);
-                let s = ((a - angle_min) / inc).round() as usize % k;
-                sector_of[y * w + x] = s as u16;
-                range_of[y * w + x] = dx.hypot(dy);
+                let (ax, ay) = basis.from_grid(dx, dy);
+                let i = y * w + x;
+                let p = (ay.atan2(ax) - angle_min) / inc;
+                position_of[i] = if p >= k as f32 || p < 0.0 { 0.0 } else { p };
+                let r = dx.hypot(dy);
+                range_of[i] = r;
+                clearance_of[i] = match &cells {
+                    Footprint::Point(_) => r,
+                    Footprint::Circle { radius, .. } => (r - radius).max(0.0),
+                    Footprint::Polygon(_) => {
+                        if cells.contains(Point::new(x as f32, y as f32)) {
+                            0.0
+                        } else {
+                            (r - cells.extent_along(dy.atan2(dx))).max(0.0)
+                        }
+                    }
+                };
             }
         }
         let bearings: Vec<f32> = (0..k).map(|s| angle_min + s as f32 * inc).collect();
-        let extents = bearings.iter().map(|&a| cells.extent_along(a)).collect();
         let control = cells.outline_points(options.control_points);
         let (samples, interior) = match &cells {
             Footprint::Polygon(_) => {
@@ -304,12 +362,13 @@ impl Robot {
             frame: *frame,
             centre,
             options: *options,
-            sector_of,
+            basis,
+            position_of,
             range_of,
+            clearance_of,
             control,
             samples,
             interior,
-            extents,
             bearings,
         })
     }
@@ -334,14 +393,56 @@ impl Robot {
         &self.control
     }
 
-    /// Per sector, its bearing in radians.
+    /// Per sector, its bearing in radians, in [`Robot::axes`].
     pub fn bearings(&self) -> &[f32] {
         &self.bearings
+    }
+
+    /// The axes of the scan, `away` and the force, with their unit vectors on the grid.
+    pub fn axes(&self) -> &AxesBasis {
+        &self.basis
     }
 
     /// The options it was prepared with.
     pub fn options(&self) -> &RobotOptions {
         &self.options
+    }
+
+    /// Per sector, the strongest repulsion `magnitude(clearance)` (clearance in units) of the
+    /// obstacle cells around its bearing, into `out` (K values): each obstacle cell counts
+    /// for the two sectors whose bearings bracket its own, with the linear weights of its
+    /// position between them (1 at a sector's bearing, 0 at the neighbour's), so that a
+    /// sector's value changes continuously as an obstacle moves across sectors. Cells at the
+    /// reference point (no bearing) are skipped. Allocates nothing once `out` has grown.
+    pub fn sector_push_into(
+        &self,
+        mask: &Plane<u8>,
+        magnitude: impl Fn(f32) -> f32,
+        out: &mut Vec<f32>,
+    ) {
+        let k = self.options.sectors;
+        out.clear();
+        out.resize(k, 0.0);
+        if mask.dims() != (self.frame.width, self.frame.height) {
+            return;
+        }
+        let cell = self.frame.cell;
+        for (i, _) in mask.data().iter().enumerate().filter(|(_, m)| **m != 0) {
+            if self.range_of[i] < AT_CENTRE {
+                continue;
+            }
+            let m = magnitude(self.clearance_of[i] * cell);
+            if m <= 0.0 {
+                continue;
+            }
+            let p = self.position_of[i];
+            let lower = p.floor();
+            let t = p - lower;
+            let s = (lower as usize).min(k - 1);
+            let next = (s + 1) % k;
+            out[s] = out[s].max((1.0 - t) * m);
+            out[next] = out[next].max(t * m);
+        }
     }
 
     /// Measures `mask` (nonzero = obstacle, the grid's size) into `out`; allocates nothing
@@ -379,6 +480,7 @@ impl Robot {
         let field = &ws.field;
         let cell = self.frame.cell;
         out.units = self.frame.units;
+        out.axes = self.basis.axes;
         out.collision = false;
         out.clearance = None;
         out.nearest = None;
@@ -397,7 +499,8 @@ impl Robot {
             out.collision = clearance <= 0.0;
             out.nearest = Some(self.frame.to_units(f));
             if d > 0.0 {
-                out.away = Some(Point::new((from.x - f.x) / d, (from.y - f.y) / d));
+                let (ax, ay) = self.basis.from_grid((from.x - f.x) / d, (from.y - f.y) / d);
+                out.away = Some(Point::new(ax, ay));
             }
         }
 
@@ -409,35 +512,33 @@ impl Robot {
 
         // The polar scan: the nearest obstacle cell per sector.
         let k = self.options.sectors;
-        ws.best.clear();
-        ws.best.resize(k, f32::INFINITY);
+        let inc = std::f32::consts::TAU / k as f32;
+        out.scan.ranges.clear();
+        out.scan.ranges.resize(k, f32::INFINITY);
+        let best = &mut out.scan.ranges;
         for (y, row) in (0..h).map(|y| (y, mask.row(y))) {
             let base = y * w;
             for (x, &m) in row.iter().enumerate() {
                 if m != 0 {
                     let i = base + x;
-                    let s = usize::from(self.sector_of[i]);
+                    // Nearest sector: round the position (K wraps to 0).
+                    let s = (self.position_of[i] + 0.5) as usize % k;
                     let r = self.range_of[i];
-                    if r < ws.best[s] {
-                        ws.best[s] = r;
+                    if r < best[s] {
+                        best[s] = r;
                     }
                 }
             }
         }
-        let inc = std::f32::consts::TAU / k as f32;
+        for r in best.iter_mut() {
+            *r *= cell;
+        }
+        out.scan.axes = self.basis.axes;
         out.scan.angle_min = -std::f32::consts::PI;
         out.scan.angle_increment = inc;
         out.scan.angle_max = std::f32::consts::PI - inc;
         out.scan.range_min = 0.0;
         out.scan.range_max = (w as f32).hypot(h as f32) * cell;
-        out.scan.ranges.clear();
-        out.sector_clearance.clear();
-        for (s, &r) in ws.best.iter().enumerate() {
-            let finite = r.is_finite();
-            out.scan.ranges.push(finite.then_some(r * cell));
-            out.sector_clearance
-                .push(finite.then(|| (r - self.extents[s]).max(0.0) * cell));
-        }
         Ok(())
     }
 
@@ -519,7 +620,7 @@ mod tests {
             state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             u8::from(state >> 24 < 3) * 255
         });
-        for (cx, cy) in [(3, 4), (25, 20), (49, 39)] {
+        for (cx, cy) in [(3, 4), (25, 20), (46, 36)] {
             let c = Point::new(cx as f32, cy as f32);
             let want = brute_nearest(&mask, c).unwrap();
             let r = measure(&mask, &Footprint::Point(c), &RobotOptions::default());
@@ -551,6 +652,7 @@ mod tests {
         let opts = RobotOptions {
             control_points: 4,
             sectors: 8,
+            heading: None,
         };
         let fp = Footprint::Circle {
             centre: Point::new(10.0, 20.0),
@@ -559,9 +661,9 @@ mod tests {
         let r = measure(&mask, &fp, &opts);
         assert_eq!(r.scan.ranges.len(), 8);
         assert_eq!(r.scan.angle_min, -std::f32::consts::PI);
-        assert_eq!(r.scan.ranges[4], Some(20.0)); // bearing 0
-        assert_eq!(r.scan.ranges[0], None); // bearing -π
-        assert_eq!(r.sector_clearance[4], Some(16.0));
+        assert_eq!(r.scan.ranges[4], 20.0); // bearing 0
+        assert_eq!(r.scan.ranges[0], f32::INFINITY); // bearing -π: no return
+        assert_eq!(r.scan.axes, Axes::Image);
         assert_eq!(r.clearance, Some(16.0));
         assert_eq!(r.away, Some(Point::new(-1.0, 0.0)));
         // Control points: +x, +y, -x, -y from the centre.
@@ -574,7 +676,7 @@ mod tests {
             &opts,
         );
         assert_eq!(empty.clearance, None);
-        assert!(empty.scan.ranges.iter().all(Option::is_none));
+        assert!(empty.scan.ranges.iter().all(|r| *r == f32::INFINITY));
         assert!(empty.distances.iter().all(Option::is_none));
         assert!(!empty.collision);
     }

@@ -75,17 +75,33 @@ pub fn render(
     });
     let c = robot.centre_cells();
     let cell = robot.frame().cell;
-    for (&a, r) in robot.bearings().iter().zip(&reading.report.scan.ranges) {
-        if let Some(r) = r {
+    for (&a, &r) in robot.bearings().iter().zip(&reading.report.scan.ranges) {
+        if r.is_finite() {
             let r = r / cell;
-            let end = (c.x + r * a.cos(), c.y + r * a.sin());
+            // The sector's bearing is in the robot's axes: back to the grid.
+            let (gx, gy) = robot.axes().to_grid(a.cos(), a.sin());
+            let end = (c.x + r * gx, c.y + r * gy);
             draw_line_segment_mut(&mut img, (c.x, c.y), end, RAY);
         }
     }
     draw_footprint(&mut img, robot.footprint_cells());
     let length = 0.25 * w.min(h) as f32;
-    draw_force_arrow(&mut img, c, reading.force, max_force, length);
+    draw_robot_force_arrow(&mut img, robot, reading.force, max_force, length);
     img
+}
+
+/// Draws `force` (in `robot`'s axes, the base frame included) as an arrow from the robot's
+/// centre on its grid, `length` pixels long at `max_force`.
+pub fn draw_robot_force_arrow(
+    img: &mut RgbImage,
+    robot: &Robot,
+    force: Force,
+    max_force: f32,
+    length: f32,
+) {
+    let (gx, gy) = robot.axes().to_grid(force.fx, force.fy);
+    let grid = Force::new(gx, gy, force.axes);
+    draw_force_arrow(img, robot.centre_cells(), grid, max_force, length);
 }
 
 /// Draws a footprint's outline (a point as a small cross).
@@ -108,8 +124,10 @@ pub fn draw_footprint(img: &mut RgbImage, footprint: &Footprint) {
     }
 }
 
-/// Draws `force` as an arrow from `from`, `length` pixels long at `max_force` (for other
-/// pictures too, such as annotated camera frames).
+/// Draws `force`, its components taken in the picture's own axes (x right, y down), as an
+/// arrow from `from`, `length` pixels long at `max_force` (for other pictures too, such as
+/// annotated camera frames); a force in a robot's base frame goes through
+/// [`draw_robot_force_arrow`].
 pub fn draw_force_arrow(
     img: &mut RgbImage,
     from: Point,

@@ -10,9 +10,10 @@
 use crate::edges::EdgeMap;
 use crate::error::{Error, Result};
 use crate::plane::Plane;
-use crate::robot::floor::FloorMap;
+use crate::robot::floor::{FloorMap, FloorWorkspace};
 use crate::robot::footprint::Footprint;
-use crate::robot::force::{Force, ForceOptions};
+use crate::robot::force::{Force, ForceOptions, ForceWorkspace};
+use crate::robot::frames::Axes;
 use crate::robot::mask::{
     MaskStats, ObstacleMaskOptions, ObstacleMaskWorkspace, obstacle_mask_from_binary_into,
     obstacle_mask_from_edge_map_into, obstacle_mask_from_frame_into,
@@ -49,7 +50,7 @@ impl ObstacleReading {
     pub fn new() -> Self {
         ObstacleReading {
             report: ObstacleReport::new(),
-            force: Force::ZERO,
+            force: Force::zero(Axes::Image),
             mask: MaskStats::default(),
         }
     }
@@ -61,13 +62,16 @@ impl Default for ObstacleReading {
     }
 }
 
-/// Buffers of the obstacle step, kept by the caller across frames.
+/// Buffers of the obstacle step, kept by the caller across frames, and the force's memory of
+/// the last direction it pushed (for the force at contact): one workspace per robot.
 #[derive(Clone, Debug)]
 pub struct ObstacleWorkspace {
     mask_ws: ObstacleMaskWorkspace,
     mask: Plane<u8>,
     floor_mask: Plane<u8>,
+    floor: FloorWorkspace,
     measure: MeasureWorkspace,
+    force: ForceWorkspace,
 }
 
 impl Default for ObstacleWorkspace {
@@ -83,7 +87,9 @@ impl ObstacleWorkspace {
             mask_ws: ObstacleMaskWorkspace::new(),
             mask: Plane::new(0, 0),
             floor_mask: Plane::new(0, 0),
+            floor: FloorWorkspace::new(),
             measure: MeasureWorkspace::new(),
+            force: ForceWorkspace::new(),
         }
     }
 
@@ -100,6 +106,11 @@ impl ObstacleWorkspace {
         } else {
             &self.mask
         }
+    }
+
+    /// The force's state: the last direction pushed (the force at contact uses it).
+    pub fn force_state(&mut self) -> &mut ForceWorkspace {
+        &mut self.force
     }
 
     /// The distance field of the last frame (on the grid).
@@ -234,14 +245,17 @@ impl ObstacleStep {
     fn finish(&self, ws: &mut ObstacleWorkspace, out: &mut ObstacleReading) -> Result<()> {
         let grid = match &self.floor {
             Some(f) => {
-                f.warp_into(&ws.mask, &mut ws.floor_mask)?;
+                f.warp_into(&ws.mask, &mut ws.floor, &mut ws.floor_mask)?;
                 &ws.floor_mask
             }
             None => &ws.mask,
         };
         self.robot
             .measure_into(grid, &mut ws.measure, &mut out.report)?;
-        out.force = self.options.force.force(&out.report, &self.robot);
+        out.force = self
+            .options
+            .force
+            .force_into(&out.report, &self.robot, grid, &mut ws.force);
         Ok(())
     }
 }
@@ -265,7 +279,11 @@ mod tests {
         let c = out.report.clearance.unwrap();
         // The edge is marked on the column just left of the step (59) or at it.
         assert!((21.0..=22.0).contains(&c), "clearance {c}");
-        assert!(out.force.fx < 0.0 && out.force.fy.abs() < 1e-6 && out.force.magnitude > 0.0);
+        assert!(
+            out.force.fx < 0.0 && out.force.fy.abs() < 0.01 && out.force.magnitude > 0.0,
+            "{:?}",
+            out.force
+        );
         // The same through the edge-map entry.
         let map =
             crate::edges::wavelet_edges::wavelet_edges(&frame, &step.options().mask.edges).unwrap();

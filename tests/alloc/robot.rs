@@ -5,12 +5,10 @@
 use wavegate::Plane;
 use wavegate::edges::EdgeMap;
 use wavegate::edges::wavelet_edges::{WaveletEdgeWorkspace, wavelet_edges_into};
-use wavegate::robot::footprint::{Footprint, Point};
-use wavegate::robot::force::{Combine, ForceLaw, ForceOptions};
-use wavegate::robot::smoothing::{ForceFilter, SmoothingOptions};
-use wavegate::robot::step::{
-    ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
-};
+use wavegate::robot::{Combine, ForceLaw, ForceOptions};
+use wavegate::robot::{Footprint, Point};
+use wavegate::robot::{ForceFilter, SmoothingOptions};
+use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 
 use crate::allocations_in;
 

@@ -7,12 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use wavegate::Plane;
-use wavegate::robot::floor::{FloorExtent, FloorGridOptions, FloorMap, Homography};
-use wavegate::robot::footprint::{Footprint, Point};
-use wavegate::robot::force::{ForceLaw, ForceOptions};
-use wavegate::robot::step::{
-    ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
-};
+use wavegate::robot::{FloorExtent, FloorGridOptions, FloorMap, Homography};
+use wavegate::robot::{Footprint, Point};
+use wavegate::robot::{ForceLaw, ForceOptions};
+use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 
 use crate::cli_edges::{assert_one_line_error, os, wavegate};
 
@@ -48,7 +46,7 @@ fn known_geometry_in_pixels() {
     assert_eq!(r.report.distances[0], Some(40.0));
     assert_eq!(r.report.distances[8], Some(60.0));
     // The sector of bearing 0 (index K/2) sees the wall at 50 px from the centre.
-    assert_eq!(r.report.scan.ranges[8], Some(50.0));
+    assert_eq!(r.report.scan.ranges[8], 50.0);
     assert!(r.force.fx < 0.0 && r.force.fy == 0.0);
     // Beyond d0 = 100 there is no force at all.
     let far = Footprint::Point(Point::new(2.0, 40.0));
@@ -114,10 +112,7 @@ fn metric_distance_is_within_one_floor_cell() {
         &image_to_floor(),
         w,
         h,
-        &FloorGridOptions {
-            cell,
-            extent: FloorExtent::Image,
-        },
+        &FloorGridOptions::new(cell, FloorExtent::Image),
     )
     .unwrap();
     for footprint in [
