@@ -13,16 +13,16 @@
 //! no jump).
 //!
 //! # Direction
-//! * [`Combine::Sectors`] (the default): the repulsion summed around the robot. Each of the K
-//!   scan sectors takes the strongest `magnitude(clearance)` of the obstacle cells near its
-//!   bearing, every cell shared between the two sectors that bracket its bearing with linear
-//!   weights ([`Robot::sector_push_into`]), and pushes along the opposite of its bearing,
-//!   weighted by its angular width `2π/K` over 2: the sum is a Riemann sum of
-//!   `½ ∫ magnitude(clearance(θ)) (−cos θ, −sin θ) dθ`, so K does not change it (beyond the
-//!   sum's discretisation), a wall filling the half-turn in front of the robot at one
-//!   clearance pushes with the law's magnitude, and the vector moves continuously with the
-//!   robot: across a symmetric corridor it passes through zero on the medial axis. Capped at
-//!   `max`.
+//! * [`Combine::Sectors`] (the default): the repulsion summed around the robot. Each of
+//!   [`FORCE_BEARINGS`] sectors of 1° (fixed: the scan's K does not change the force) takes
+//!   the strongest `magnitude(clearance)` of the obstacle cells seen across it, each cell
+//!   seen over the angle it fills and weighted by the share of the sector it covers
+//!   ([`Robot::sector_push_into`]), and pushes along the opposite of its bearing, weighted
+//!   by its angular width over 2: the sum is a Riemann sum of
+//!   `½ ∫ magnitude(clearance(θ)) (−cos θ, −sin θ) dθ`, so a wall filling the half-turn in
+//!   front of the robot at one clearance pushes with the law's magnitude, an obstacle pushes
+//!   in proportion to the angle it fills, and the vector moves continuously with the robot:
+//!   across a symmetric corridor it passes through zero on the medial axis. Capped at `max`.
 //! * [`Combine::Nearest`]: the nearest obstacle only, along the report's `away`. Its
 //!   direction jumps where two obstacles are equally near (180° on a corridor's medial
 //!   axis): which one counts is the feature transform's tie rule
@@ -42,7 +42,7 @@
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::robot::frames::Axes;
-use crate::robot::obstacles::{ObstacleReport, Robot};
+use crate::robot::obstacles::{FORCE_BEARINGS, ObstacleReport, Robot};
 
 /// Below this fraction of full scale, the sectors' sum gives no side at contact.
 const SIDE_FRACTION: f32 = 0.01;
@@ -183,7 +183,7 @@ impl ForceOptions {
         robot.sector_push_into(mask, |c| self.magnitude(c), &mut ws.push);
         let weight = 0.5 * std::f32::consts::TAU / ws.push.len().max(1) as f32;
         let (mut sx, mut sy) = (0.0f32, 0.0f32);
-        for (&m, &a) in ws.push.iter().zip(robot.bearings()) {
+        for (&m, &a) in ws.push.iter().zip(robot.force_bearings()) {
             if m > 0.0 {
                 sx -= weight * m * a.cos();
                 sy -= weight * m * a.sin();
@@ -390,6 +390,282 @@ mod tests {
             },
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod direction_tests {
+    //! The force's direction: continuity across a corridor, independence of K, contact.
+    use super::*;
+    use crate::robot::footprint::{Footprint, Point};
+    use crate::robot::frames::Heading;
+    use crate::robot::obstacles::RobotOptions;
+    use crate::robot::step::{
+        ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
+    };
+
+    /// The ramp law (linear: its slope is the gain), d0 = `d0` px, full scale at d0 / 4.
+    fn ramp(d0: f32, combine: Combine) -> ForceOptions {
+        ForceOptions {
+            combine,
+            ..ForceOptions::for_influence(ForceLaw::Ramp, d0)
+        }
+    }
+
+    fn force_with(
+        footprint: &Footprint,
+        mask: &Plane<u8>,
+        force: ForceOptions,
+        robot: RobotOptions,
+        ws: &mut ObstacleWorkspace,
+    ) -> ObstacleReading {
+        let options = ObstacleStepOptions {
+            force,
+            robot,
+            ..Default::default()
+        };
+        let step = ObstacleStep::new(footprint, mask.width(), mask.height(), None, &options)
+            .expect("a valid step");
+        let strength = Plane::filled(mask.width(), mask.height(), 100.0f32);
+        let mut out = ObstacleReading::new();
+        step.from_binary_into(mask, &strength, ws, &mut out)
+            .expect("a valid frame");
+        out
+    }
+
+    fn force_of(footprint: &Footprint, mask: &Plane<u8>, force: ForceOptions, k: usize) -> Force {
+        let robot = RobotOptions {
+            sectors: k,
+            ..Default::default()
+        };
+        force_with(footprint, mask, force, robot, &mut ObstacleWorkspace::new()).force
+    }
+
+    /// Walls at x = 30 and x = 70 (the medial axis at x = 50), 121 rows.
+    fn corridor() -> Plane<u8> {
+        Plane::from_fn(101, 121, |x, _| u8::from(x == 30 || x == 70) * 255)
+    }
+
+    /// The largest change of the force between steps of `h` px along y = 60 from x = 40 to
+    /// 60, across the corridor.
+    fn largest_jump(options: ForceOptions, h: f32) -> (f32, f32) {
+        let mask = corridor();
+        let (mut worst, mut at, mut prev) = (0.0f32, 0.0f32, None::<Force>);
+        let mut x = 40.0f32;
+        while x <= 60.0 {
+            let f = force_of(&Footprint::Point(Point::new(x, 60.0)), &mask, options, 16);
+            if let Some(p) = prev {
+                let jump = (f.fx - p.fx).hypot(f.fy - p.fy);
+                if jump > worst {
+                    (worst, at) = (jump, x);
+                }
+            }
+            prev = Some(f);
+            x += h;
+        }
+        (worst, at)
+    }
+
+    #[test]
+    fn the_default_force_is_lipschitz_across_a_symmetric_corridor() {
+        let options = ForceOptions::for_influence(ForceLaw::Ramp, 40.0);
+        assert_eq!(
+            options.combine,
+            Combine::Sectors,
+            "the continuous combination is the default"
+        );
+        // The two walls' laws change by at most gain · h each per step of h; allow the
+        // sectors' reweighting as much again.
+        let h = 0.5;
+        let bound = 2.0 * 2.0 * options.gain * h;
+        let (jump, at) = largest_jump(options, h);
+        assert!(jump <= bound, "jump {jump} at x = {at}, bound {bound}");
+        // On the medial axis the two walls cancel.
+        let mid = force_of(
+            &Footprint::Point(Point::new(50.0, 60.0)),
+            &corridor(),
+            options,
+            16,
+        );
+        assert!(mid.magnitude < 1e-4, "{mid:?}");
+        // The nearest-only law flips there (documented): its jump is the whole force twice.
+        let nearest = ramp(40.0, Combine::Nearest);
+        let (jump, at) = largest_jump(nearest, h);
+        assert!(
+            jump > 1.0 && (49.0..=51.0).contains(&at),
+            "nearest: {jump} at {at}"
+        );
+    }
+
+    #[test]
+    fn sixteen_and_thirty_two_sectors_agree_within_five_percent() {
+        let corner = Plane::from_fn(101, 121, |x, y| u8::from(x == 80 || y == 20) * 255);
+        let wall = Plane::from_fn(101, 121, |x, _| u8::from(x == 80) * 255);
+        for (name, mask, at, d0) in [
+            ("wall at 70 px", &wall, Point::new(10.0, 60.0), 100.0),
+            ("wall at 70 px d0 200", &wall, Point::new(10.0, 60.0), 200.0),
+            ("wall at 20 px", &wall, Point::new(60.0, 60.0), 100.0),
+            ("wall at 40 px", &wall, Point::new(40.0, 60.0), 100.0),
+            ("corner", &corner, Point::new(20.0, 90.0), 100.0),
+            (
+                "corridor, off axis",
+                &corridor(),
+                Point::new(44.0, 60.0),
+                40.0,
+            ),
+        ] {
+            let options = ramp(d0, Combine::Sectors);
+            let fp = Footprint::Point(at);
+            let (a, b) = (
+                force_of(&fp, mask, options, 16),
+                force_of(&fp, mask, options, 32),
+            );
+            assert!(
+                a.magnitude > 0.05 && a.magnitude < options.max,
+                "{name}: {a:?} saturated or zero"
+            );
+            let diff = (a.fx - b.fx).hypot(a.fy - b.fy) / a.magnitude.max(b.magnitude);
+            assert!(diff <= 0.05, "{name}: K=16 {a:?}, K=32 {b:?}: {diff}");
+        }
+    }
+
+    #[test]
+    fn contact_pushes_at_full_scale_away_from_the_obstacle() {
+        // A wall along x = 50, and a short segment ending at (50, 60).
+        let wall = Plane::from_fn(101, 121, |x, _| u8::from(x == 50) * 255);
+        let segment = Plane::from_fn(101, 121, |x, y| u8::from(x == 50 && y <= 60) * 255);
+        let khatib = ForceOptions::for_influence(ForceLaw::Khatib, 40.0);
+        for law in [khatib, ramp(40.0, Combine::Sectors)] {
+            for combine in [Combine::Nearest, Combine::Sectors] {
+                let options = ForceOptions { combine, ..law };
+                let name = format!("{:?} {combine:?}", law.law);
+                // A circle straddling the wall, its centre left of it: full scale, to the left.
+                let circle = Footprint::Circle {
+                    centre: Point::new(47.0, 60.0),
+                    radius: 5.0,
+                };
+                let f = force_of(&circle, &wall, options, 16);
+                assert!(
+                    (f.magnitude - 1.0).abs() < 1e-5 && f.fx < -0.99,
+                    "{name}: {f:?}"
+                );
+                // On the end of a segment (the obstacle at the reference point): away from the
+                // segment's side, downwards.
+                let end = Footprint::Point(Point::new(50.0, 60.0));
+                let f = force_of(&end, &segment, options, 16);
+                assert!(
+                    (f.magnitude - 1.0).abs() < 1e-5 && f.fy > 0.9,
+                    "{name}: {f:?}"
+                );
+                // On a straight wall through the reference point, both sides alike: the last
+                // direction pushed (here: from a frame left of the wall), ...
+                let mut ws = ObstacleWorkspace::new();
+                let left = Footprint::Point(Point::new(40.0, 60.0));
+                let robot = RobotOptions::default();
+                let before = force_with(&left, &wall, options, robot, &mut ws).force;
+                assert!(before.fx < 0.0, "{name}: {before:?}");
+                let on = Footprint::Point(Point::new(50.0, 60.0));
+                let f = force_with(&on, &wall, options, robot, &mut ws).force;
+                assert!(
+                    (f.magnitude - 1.0).abs() < 1e-5 && f.fx < -0.99,
+                    "{name}: {f:?}"
+                );
+                // ... and without any: backwards (towards the camera, image +y).
+                let f = force_of(&on, &wall, options, 16);
+                assert!(
+                    (f.magnitude - 1.0).abs() < 1e-5 && f.fy > 0.99,
+                    "{name}: {f:?}"
+                );
+                // With a heading facing up the image, backwards is the base frame's −x.
+                let facing_up = RobotOptions {
+                    heading: Some(Heading::from_degrees(90.0).unwrap()),
+                    ..RobotOptions::default()
+                };
+                let f = force_with(
+                    &on,
+                    &wall,
+                    options,
+                    facing_up,
+                    &mut ObstacleWorkspace::new(),
+                )
+                .force;
+                assert_eq!(f.axes, Axes::Base);
+                assert!((f.fx + 1.0).abs() < 1e-5, "{name}: {f:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_zero_force_has_no_negative_zero() {
+        // The wall is beyond d0 and left of the robot: `away` is (1, 0)... and right of it:
+        // (−1, 0), so 0 · (−1) would be −0.
+        let wall = Plane::from_fn(300, 20, |x, _| u8::from(x == 299) * 255);
+        for combine in [Combine::Nearest, Combine::Sectors] {
+            let f = force_of(
+                &Footprint::Point(Point::new(5.0, 10.0)),
+                &wall,
+                ForceOptions {
+                    combine,
+                    ..ForceOptions::default()
+                },
+                16,
+            );
+            assert_eq!(f.magnitude, 0.0);
+            let json = serde_json::to_string(&f).unwrap();
+            assert!(!json.contains("-0"), "{combine:?}: {json}");
+        }
+        assert!(Force::new(-0.0, -0.0, Axes::Image).fx.is_sign_positive());
+    }
+}
+
+#[cfg(test)]
+mod integral_tests {
+    use super::*;
+    use crate::robot::footprint::{Footprint, Point};
+    use crate::robot::step::{
+        ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace,
+    };
+
+    /// Slow obvious reference: `½ ∫ m(d / cos θ) cos θ dθ` in fine steps, for a point robot
+    /// `d` from an infinite straight wall (the push is along the wall's normal).
+    fn wall_integral(options: &ForceOptions, d: f32) -> f32 {
+        let n = 200_000;
+        let step = std::f64::consts::PI / n as f64;
+        let mut sum = 0.0f64;
+        for i in 0..n {
+            let theta = -std::f64::consts::FRAC_PI_2 + (i as f64 + 0.5) * step;
+            let c = theta.cos();
+            sum += f64::from(options.magnitude((f64::from(d) / c) as f32)) * c * step;
+        }
+        (0.5 * sum).min(f64::from(options.max)) as f32
+    }
+
+    #[test]
+    fn the_sector_sum_is_the_integral_of_the_law_around_the_robot() {
+        // A wall at x = 100, 241 rows: within d0 it spans every bearing that reaches it.
+        let mask = Plane::from_fn(121, 241, |x, _| u8::from(x == 100) * 255);
+        let strength = Plane::filled(121, 241, 100.0f32);
+        for law in [ForceLaw::Ramp, ForceLaw::Khatib] {
+            for d in [15.0f32, 30.0, 45.0] {
+                let options = ForceOptions::for_influence(law, 60.0);
+                let step_options = ObstacleStepOptions {
+                    force: options,
+                    ..Default::default()
+                };
+                let fp = Footprint::Point(Point::new(100.0 - d, 120.0));
+                let step = ObstacleStep::new(&fp, 121, 241, None, &step_options).unwrap();
+                let (mut ws, mut out) = (ObstacleWorkspace::new(), ObstacleReading::new());
+                step.from_binary_into(&mask, &strength, &mut ws, &mut out)
+                    .unwrap();
+                let want = wall_integral(&options, d);
+                let got = -out.force.fx;
+                assert!(
+                    (got - want).abs() <= 0.03 * want + 1e-3,
+                    "{law:?} at {d} px: {got}, integral {want}"
+                );
+                assert!(out.force.fy.abs() <= 1e-3, "{:?}", out.force);
+            }
         }
     }
 }

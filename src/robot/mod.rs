@@ -45,7 +45,8 @@ pub use mask::{
     obstacle_mask_from_edge_map_into, obstacle_mask_from_frame_into,
 };
 pub use obstacles::{
-    GridFrame, MAX_SECTORS, MeasureWorkspace, ObstacleReport, PolarScan, Robot, RobotOptions, Units,
+    FORCE_BEARINGS, GridFrame, MAX_SECTORS, MeasureWorkspace, ObstacleReport, PolarScan, Robot,
+    RobotOptions, Units,
 };
 pub use picture::{
     ARROW, FOOTPRINT, OBSTACLE, RAY, draw_footprint, draw_force_arrow, draw_robot_force_arrow,

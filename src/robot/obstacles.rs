@@ -240,6 +240,10 @@ pub struct Robot {
     /// Per cell, its bearing from the centre in sector units: `(β − angle_min) / increment`,
     /// in `[0, K)`.
     position_of: Vec<f32>,
+    /// Per cell, the same in units of the force's bearings: in `[0, FORCE_BEARINGS)`.
+    force_position_of: Vec<f32>,
+    /// The force's bearings (radians, in the robot's axes).
+    force_bearings: Vec<f32>,
     /// Per cell, its distance from the centre, in cells.
     range_of: Vec<f32>,
     /// Per cell, its distance from the footprint's outline along its bearing (the range minus
@@ -253,6 +257,11 @@ pub struct Robot {
 
 /// A cell closer than this to the reference point (in cells) has no bearing.
 const AT_CENTRE: f32 = 1e-3;
+
+/// The bearings the force sums over (one a degree), whatever the scan's number of sectors:
+/// fine enough that the sum is within a fraction of a percent of its integral, coarse enough
+/// to stay cheap (a look-up and two comparisons per obstacle cell).
+pub const FORCE_BEARINGS: usize = 360;
 
 impl Robot {
     /// Prepares `footprint` (in the frame's units) on the grid `frame`; fails on a
@@ -316,6 +325,8 @@ impl Robot {
         let inc = std::f32::consts::TAU / k as f32;
         let angle_min = -std::f32::consts::PI;
         let mut position_of = vec![0f32; w * h];
+        let mut force_position_of = vec![0f32; w * h];
+        let force_inc = std::f32::consts::TAU / FORCE_BEARINGS as f32;
         let mut range_of = vec![0f32; w * h];
         let mut clearance_of = vec![0f32; w * h];
         for y in 0..h {
@@ -323,8 +334,15 @@ impl Robot {
                 let (dx, dy) = (x as f32 - centre.x, y as f32 - centre.y);
                 let (ax, ay) = basis.from_grid(dx, dy);
                 let i = y * w + x;
-                let p = (ay.atan2(ax) - angle_min) / inc;
+                let b = ay.atan2(ax) - angle_min;
+                let p = b / inc;
                 position_of[i] = if p >= k as f32 || p < 0.0 { 0.0 } else { p };
+                let q = b / force_inc;
+                force_position_of[i] = if q >= FORCE_BEARINGS as f32 || q < 0.0 {
+                    0.0
+                } else {
+                    q
+                };
                 let r = dx.hypot(dy);
                 range_of[i] = r;
                 clearance_of[i] = match &cells {
@@ -341,6 +359,9 @@ impl Robot {
             }
         }
         let bearings: Vec<f32> = (0..k).map(|s| angle_min + s as f32 * inc).collect();
+        let force_bearings = (0..FORCE_BEARINGS)
+            .map(|s| angle_min + s as f32 * force_inc)
+            .collect();
         let control = cells.outline_points(options.control_points);
         let (samples, interior) = match &cells {
             Footprint::Polygon(_) => {
@@ -364,6 +385,8 @@ impl Robot {
             options: *options,
             basis,
             position_of,
+            force_position_of,
+            force_bearings,
             range_of,
             clearance_of,
             control,
@@ -408,25 +431,35 @@ impl Robot {
         &self.options
     }
 
-    /// Per sector, the strongest repulsion `magnitude(clearance)` (clearance in units) of the
-    /// obstacle cells around its bearing, into `out` (K values): each obstacle cell counts
-    /// for the two sectors whose bearings bracket its own, with the linear weights of its
-    /// position between them (1 at a sector's bearing, 0 at the neighbour's), so that a
-    /// sector's value changes continuously as an obstacle moves across sectors. Cells at the
-    /// reference point (no bearing) are skipped. Allocates nothing once `out` has grown.
+    /// The bearings of [`Robot::sector_push_into`]'s values: [`FORCE_BEARINGS`] of them, one
+    /// a degree from −π, in [`Robot::axes`].
+    pub fn force_bearings(&self) -> &[f32] {
+        &self.force_bearings
+    }
+
+    /// Per force bearing ([`Robot::force_bearings`]), the strongest repulsion
+    /// `magnitude(clearance)` (clearance in units) of the obstacle cells seen around it, into
+    /// `out`: each obstacle cell is seen over the angle it fills from the centre (half a cell
+    /// either side of its bearing, widened by one bearing's width), and counts for every
+    /// bearing it overlaps with the share of that bearing's width it covers, so that the
+    /// values change continuously as obstacles move and a wall leaves no gaps between
+    /// bearings however near. Cells at the reference point (no bearing) are skipped.
+    /// Allocates nothing once `out` has grown.
     pub fn sector_push_into(
         &self,
         mask: &Plane<u8>,
         magnitude: impl Fn(f32) -> f32,
         out: &mut Vec<f32>,
     ) {
-        let k = self.options.sectors;
+        let k = FORCE_BEARINGS;
         out.clear();
         out.resize(k, 0.0);
         if mask.dims() != (self.frame.width, self.frame.height) {
             return;
         }
         let cell = self.frame.cell;
+        let inc_bins = std::f32::consts::TAU / k as f32;
+        let quarter = 0.25 * k as f32;
         for (i, _) in mask.data().iter().enumerate().filter(|(_, m)| **m != 0) {
             if self.range_of[i] < AT_CENTRE {
                 continue;
@@ -435,13 +468,22 @@ impl Robot {
             if m <= 0.0 {
                 continue;
             }
-            let p = self.position_of[i];
-            let lower = p.floor();
-            let t = p - lower;
-            let s = (lower as usize).min(k - 1);
-            let next = (s + 1) % k;
-            out[s] = out[s].max((1.0 - t) * m);
-            out[next] = out[next].max(t * m);
+            // The cell seen from the centre: half a cell either side of its bearing, widened
+            // by one force bearing (so that neighbouring cells overlap: no bearing falls
+            // between two of them).
+            let q = self.force_position_of[i];
+            let half = (0.5 / (self.range_of[i] * inc_bins) + 1.0).min(quarter);
+            let (a, b) = (q - half, q + half);
+            let first = (a - 0.5).ceil() as isize;
+            let last = (b + 0.5).floor() as isize;
+            for j in first..=last {
+                // The share of bearing j's width [j − ½, j + ½] the cell covers.
+                let cover = ((b.min(j as f32 + 0.5) - a.max(j as f32 - 0.5)).clamp(0.0, 1.0)) * m;
+                let slot = &mut out[j.rem_euclid(k as isize) as usize];
+                if cover > *slot {
+                    *slot = cover;
+                }
+            }
         }
     }
 

@@ -47,7 +47,7 @@ fn known_geometry_in_pixels() {
     assert_eq!(r.report.distances[8], Some(60.0));
     // The sector of bearing 0 (index K/2) sees the wall at 50 px from the centre.
     assert_eq!(r.report.scan.ranges[8], 50.0);
-    assert!(r.force.fx < 0.0 && r.force.fy == 0.0);
+    assert!(r.force.fx < 0.0 && r.force.fy.abs() < 1e-6);
     // Beyond d0 = 100 there is no force at all.
     let far = Footprint::Point(Point::new(2.0, 40.0));
     let step = ObstacleStep::new(&far, 120, 80, None, &options).unwrap();
