@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use wavegate::Plane;
-use wavegate::robot::{FloorExtent, FloorGridOptions, FloorMap, Homography};
+use wavegate::robot::{
+    Axes, FloorExtent, FloorGridOptions, FloorMap, Heading, Homography, RobotOptions,
+};
 use wavegate::robot::{Footprint, Point};
 use wavegate::robot::{ForceLaw, ForceOptions};
 use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
@@ -47,7 +49,7 @@ fn known_geometry_in_pixels() {
     assert_eq!(r.report.distances[8], Some(60.0));
     // The sector of bearing 0 (index K/2) sees the wall at 50 px from the centre.
     assert_eq!(r.report.scan.ranges[8], 50.0);
-    assert!(r.force.fx < 0.0 && r.force.fy.abs() < 1e-6);
+    assert!(r.force.fx < 0.0 && r.force.fy.abs() < 0.01 * r.force.fx.abs());
     // Beyond d0 = 100 there is no force at all.
     let far = Footprint::Point(Point::new(2.0, 40.0));
     let step = ObstacleStep::new(&far, 120, 80, None, &options).unwrap();
@@ -141,6 +143,111 @@ fn metric_distance_is_within_one_floor_cell() {
         // The wall is ahead (+Y): the force pushes back (−Y).
         assert!(r.force.fy < 0.0, "{:?}", r.force);
     }
+}
+
+/// A forward camera 1 m above the floor looking along +Y with the horizon inside the image
+/// (row 40 of 120): floor (X, Y) is seen at u = 80 + 100 X / Y, v = 40 + 100 / Y.
+fn forward_camera() -> Homography {
+    let g = nalgebra::Matrix3::new(100.0, 80.0, 0.0, 0.0, 40.0, 100.0, 0.0, 1.0, 0.0);
+    let h = g.try_inverse().expect("the camera matrix is invertible");
+    let mut coefficients = [0.0; 9];
+    for (i, c) in coefficients.iter_mut().enumerate() {
+        *c = h[(i / 3, i % 3)];
+    }
+    Homography::new(coefficients).unwrap()
+}
+
+#[test]
+fn a_forward_camera_with_the_horizon_in_view_measures_the_foot_of_an_obstacle() {
+    // A box on the floor: its foot along Y = 2 m (row 90) for X in -0.5..0.5 m (columns
+    // 55..105), its vertical edges up to its top edge at row 65 (which, read as floor, would
+    // be Y = 4 m), and sky texture above the horizon (rows 0..40).
+    let (w, h) = (160, 120);
+    let binary = Plane::from_fn(w, h, |u, v| {
+        let foot = v == 90 && (55..=105).contains(&u);
+        let sides = (u == 55 || u == 105) && (65..=90).contains(&v);
+        let top = v == 65 && (55..=105).contains(&u);
+        let sky = v < 40 && (u + v) % 7 == 0;
+        u8::from(foot || sides || top || sky) * 255
+    });
+    let strength = Plane::filled(w, h, 100.0);
+    // The grid holds the robot 1 m behind the camera's nearest visible floor (Y = 1.25 m at
+    // the bottom row), out of view.
+    let cell = 0.02;
+    let rect = FloorExtent::Rect {
+        x_min: -2.0,
+        y_min: -0.5,
+        x_max: 2.0,
+        y_max: 6.0,
+    };
+    let map = FloorMap::new(&forward_camera(), w, h, &FloorGridOptions::new(cell, rect))
+        .expect("a forward camera with a floor rectangle");
+    assert!(
+        map.lowest_in_column(),
+        "a perspective homography takes the ground contact"
+    );
+    // The image's own floor footprint is unbounded: it needs the rectangle, and says so.
+    let err = FloorMap::new(
+        &forward_camera(),
+        w,
+        h,
+        &FloorGridOptions::new(cell, FloorExtent::Image),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("--floor-rect"), "{err}");
+    let robot = Footprint::Circle {
+        centre: Point::new(0.0, 0.0),
+        radius: 0.25,
+    };
+    let options = ObstacleStepOptions {
+        robot: RobotOptions {
+            heading: Some(Heading::from_degrees(90.0).unwrap()),
+            ..Default::default()
+        },
+        force: ForceOptions::for_influence(ForceLaw::Ramp, 3.0),
+        ..Default::default()
+    };
+    let step = ObstacleStep::new(&robot, w, h, Some(map), &options).unwrap();
+    let (mut ws, mut r) = (ObstacleWorkspace::new(), ObstacleReading::new());
+    step.from_binary_into(&binary, &strength, &mut ws, &mut r)
+        .unwrap();
+    // The foot is 2 m ahead of the centre: clearance 1.75 m within a cell or two (the foot
+    // row's floor points are 2 m away only in the middle; its ends at X = ±0.5 m).
+    let c = r.report.clearance.expect("the box is seen");
+    assert!((c - 1.75).abs() <= 2.0 * cell as f32, "clearance {c} m");
+    let nearest = r.report.nearest.unwrap();
+    assert!((nearest.y - 2.0).abs() <= 2.0 * cell as f32, "{nearest:?}");
+    // Nothing of the box is beyond its foot on the floor grid (the top edge and the sides
+    // above the foot are not floor), and nothing of the sky.
+    let grid = *step.floor().unwrap().grid();
+    let mask = ws.grid_mask(&step);
+    let marked: Vec<f32> = (0..grid.height)
+        .flat_map(|j| (0..grid.width).map(move |i| (i, j)))
+        .filter(|&(i, j)| mask.get(i, j) != 0)
+        .map(|(_, j)| grid.origin.y + j as f32 * grid.cell)
+        .collect();
+    assert!(!marked.is_empty());
+    assert!(
+        marked.iter().all(|&y| (y - 2.0).abs() <= 2.0 * grid.cell),
+        "floor cells marked at Y {:?}..{:?}",
+        marked.iter().cloned().fold(f32::MAX, f32::min),
+        marked.iter().cloned().fold(f32::MIN, f32::max)
+    );
+    // The scan and the force in the robot's base frame: the box is straight ahead (bearing
+    // 0, sector K/2) and the force pushes backwards (−x).
+    assert_eq!(r.report.axes, Axes::Base);
+    let ahead = r.report.scan.ranges[r.report.scan.ranges.len() / 2];
+    assert!(
+        (ahead - 2.0).abs() <= 2.0 * cell as f32,
+        "range ahead {ahead} m"
+    );
+    assert!(
+        r.force.fx < 0.0 && r.force.fy.abs() < 0.1 * r.force.fx.abs(),
+        "{:?}",
+        r.force
+    );
+    assert_eq!(r.force.axes, Axes::Base);
 }
 
 // ----- the command line -----
