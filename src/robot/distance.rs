@@ -15,8 +15,11 @@
 //! breakpoints included (as exact fractions compared by cross multiplication), so the result
 //! is exact, not rounded as OpenCV's mask-based approximations are.
 //!
-//! Ties (two feature pixels at the same distance) go to either of them; the distance is the
-//! same.
+//! Ties: when several feature pixels are equally near, the feature transform names the one
+//! with the smallest column, and of those the smallest row (the column pass keeps the upper
+//! of two equally near rows; the row pass keeps the earlier parabola at a breakpoint). The
+//! rule decides, for example, which wall of a corridor the medial axis's pixels call
+//! nearest; `tests::ties_go_to_the_smallest_column_then_row` pins it.
 
 use crate::error::{Error, Result};
 use crate::plane::Plane;
@@ -338,6 +341,52 @@ mod tests {
                 if (state % 100) < u64::from(density) { 255 } else { 0 }
             });
             check(&mask);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+        #[test]
+        fn ties_go_to_the_smallest_column_then_row(w in 1usize..20, h in 1usize..20,
+                                                   density in 1u32..=30, seed in any::<u64>()) {
+            let mut state = seed | 1;
+            let mask = Plane::from_fn(w, h, |_, _| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                if (state % 100) < u64::from(density) { 255 } else { 0 }
+            });
+            let field = distance_transform(&mask).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    // Slow reference: every feature at the least distance, (column, row) least.
+                    let mut best: Option<(i64, u32, u32)> = None;
+                    for fy in 0..h {
+                        for fx in 0..w {
+                            if mask.get(fx, fy) == 0 {
+                                continue;
+                            }
+                            let d = (fx as i64 - x as i64).pow(2) + (fy as i64 - y as i64).pow(2);
+                            let key = (d, fx as u32, fy as u32);
+                            if best.is_none_or(|b| key < b) {
+                                best = Some(key);
+                            }
+                        }
+                    }
+                    let want = best.map(|(_, fx, fy)| Pixel { x: fx, y: fy });
+                    prop_assert_eq!(field.nearest(x, y), want, "at ({}, {})", x, y);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_corridor_axis_names_the_left_wall() {
+        // Walls at x = 2 and x = 8: the axis x = 5 is equally near both; the left wins.
+        let mask = Plane::from_fn(11, 5, |x, _| u8::from(x == 2 || x == 8));
+        let field = distance_transform(&mask).unwrap();
+        for y in 0..5 {
+            assert_eq!(field.nearest(5, y), Some(Pixel { x: 2, y: y as u32 }));
         }
     }
 
