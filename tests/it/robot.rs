@@ -588,3 +588,74 @@ fn obstacles_metric_json_says_metres() {
     let c = v["clearance"].as_f64().unwrap();
     assert!((0.38..=0.41).contains(&c), "{c}");
 }
+
+#[test]
+fn obstacles_heading_gives_the_base_frame_and_no_negative_zero() {
+    let dir = tmp();
+    let img = scene(dir.path(), "wall.png", 70);
+    // The wall is right of the robot on the screen; facing up the image (90°), that is the
+    // robot's right: the force pushes left (+y), no forward part.
+    let out = obstacles(&[
+        img.as_os_str(),
+        os("--robot"),
+        os("30,32,8"),
+        os("--heading"),
+        os("90"),
+        os("--json"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["axes"], "base");
+    assert_eq!(v["scan"]["axes"], "base");
+    assert_eq!(v["force"]["axes"], "base");
+    let (fx, fy) = (
+        v["force"]["fx"].as_f64().unwrap(),
+        v["force"]["fy"].as_f64().unwrap(),
+    );
+    assert!(fy > 0.0 && fx.abs() < 0.05 * fy, "{fx}, {fy}");
+    // The sector ahead of a right-hand wall (bearing -90°, index K/4) sees it; without a
+    // heading the scan says it is in image axes.
+    let ranges = v["scan"]["ranges"].as_array().unwrap();
+    assert!(ranges[ranges.len() / 4].is_number());
+    // Far from everything: a zero force, printed without a sign, in text and JSON.
+    let far = obstacles(&[
+        img.as_os_str(),
+        os("--robot"),
+        os("5,32"),
+        os("--d0"),
+        os("10"),
+    ]);
+    let text = String::from_utf8_lossy(&far.stdout);
+    assert_eq!(
+        far.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&far.stderr)
+    );
+    assert!(
+        text.contains("force (0.0000, 0.0000) in the image axes"),
+        "{text}"
+    );
+    assert!(!text.contains("-0.0"), "{text}");
+    let far = obstacles(&[
+        img.as_os_str(),
+        os("--robot"),
+        os("5,32"),
+        os("--d0"),
+        os("10"),
+        os("--json"),
+    ]);
+    let json = String::from_utf8_lossy(&far.stdout);
+    assert!(
+        json.contains("\"axes\":\"image\"") && !json.contains("-0.0"),
+        "{json}"
+    );
+    // A circle leaving the image is refused like a polygon vertex outside it.
+    let out = obstacles(&[img.as_os_str(), os("--robot"), os("3,32,8")]);
+    assert_one_line_error(&out, "wholly inside", &[]);
+}
