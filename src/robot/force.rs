@@ -14,7 +14,7 @@
 //!
 //! # Direction
 //! * [`Combine::Sectors`] (the default): the repulsion summed around the robot. Each of
-//!   [`FORCE_BEARINGS`] sectors of 1° (fixed: the scan's K does not change the force) takes
+//!   [`FORCE_BEARINGS`](crate::robot::FORCE_BEARINGS) sectors of 1° (fixed: the scan's K does not change the force) takes
 //!   the strongest `magnitude(clearance)` of the obstacle cells seen across it, each cell
 //!   seen over the angle it fills and weighted by the share of the sector it covers
 //!   ([`Robot::sector_push_into`]), and pushes along the opposite of its bearing, weighted
@@ -42,7 +42,7 @@
 use crate::error::{Error, Result};
 use crate::plane::Plane;
 use crate::robot::frames::Axes;
-use crate::robot::obstacles::{FORCE_BEARINGS, ObstacleReport, Robot};
+use crate::robot::obstacles::{ObstacleReport, Robot};
 
 /// Below this fraction of full scale, the sectors' sum gives no side at contact.
 const SIDE_FRACTION: f32 = 0.01;

@@ -309,7 +309,7 @@ mod tests {
         let mut frame = 0usize;
         let feed = |filter: &mut ForceFilter, v: f32, frame: &mut usize| {
             *frame += 1;
-            if skip > 0 && *frame % skip == 0 {
+            if skip > 0 && (*frame).is_multiple_of(skip) {
                 return None;
             }
             let t = *frame as f64 / fps;
