@@ -123,7 +123,7 @@ impl DistanceWorkspace {
 ///
 /// ```
 /// use wavegate::Plane;
-/// use wavegate::robot::distance::distance_transform;
+/// use wavegate::robot::distance_transform;
 /// let mut mask = Plane::<u8>::new(7, 5);
 /// mask.set(1, 1, 255);
 /// let field = distance_transform(&mask)?;

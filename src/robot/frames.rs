@@ -112,7 +112,7 @@ impl AxesBasis {
     }
 
     /// The fallback push when nothing says which way is away (see
-    /// [`crate::robot::force`]): backwards in the base frame; towards the camera without a
+    /// [`crate::robot::ForceOptions::force_into`]): backwards in the base frame; towards the camera without a
     /// heading (down the image, −Y on the floor).
     pub fn backwards(&self) -> (f32, f32) {
         match self.axes {

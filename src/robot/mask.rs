@@ -126,7 +126,7 @@ struct ChainScratch {
 ///
 /// ```
 /// use wavegate::Plane;
-/// use wavegate::robot::mask::{ObstacleMaskOptions, ObstacleMaskWorkspace,
+/// use wavegate::robot::{ObstacleMaskOptions, ObstacleMaskWorkspace,
 ///     obstacle_mask_from_frame_into};
 /// let frame = Plane::from_fn(64, 48, |x, _| if x >= 32 { 200u8 } else { 40 });
 /// let (mut ws, mut mask) = (ObstacleMaskWorkspace::new(), Plane::new(0, 0));

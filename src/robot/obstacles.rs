@@ -95,7 +95,7 @@ pub struct RobotOptions {
     pub control_points: usize,
     /// Sectors of the polar scan. Default 16 (22.5° each).
     pub sectors: usize,
-    /// The robot's heading on the grid ([`crate::robot::frames`]): with it the scan, `away`
+    /// The robot's heading on the grid ([`Heading`]): with it the scan, `away`
     /// and the force are in the robot's base frame (REP 103); without it (the default) in the
     /// grid's own axes, and the report says so.
     pub heading: Option<Heading>,
@@ -492,9 +492,8 @@ impl Robot {
     ///
     /// ```
     /// use wavegate::Plane;
-    /// use wavegate::robot::footprint::{Footprint, Point};
-    /// use wavegate::robot::obstacles::{GridFrame, MeasureWorkspace, ObstacleReport, Robot,
-    ///     RobotOptions};
+    /// use wavegate::robot::{Footprint, GridFrame, MeasureWorkspace, ObstacleReport, Point,
+    ///     Robot, RobotOptions};
     /// let mask = Plane::from_fn(40, 30, |x, _| u8::from(x == 35) * 255);
     /// let footprint = Footprint::Circle { centre: Point::new(10.0, 15.0), radius: 5.0 };
     /// let robot = Robot::new(&footprint, &GridFrame::pixels(40, 30), &RobotOptions::default())?;

@@ -39,7 +39,7 @@ pub struct ObstacleReading {
     #[serde(flatten)]
     pub report: ObstacleReport,
     /// The force of this frame alone (smooth it over frames with
-    /// [`crate::robot::smoothing::ForceFilter`]).
+    /// [`crate::robot::ForceFilter`]).
     pub force: Force,
     /// Edge and obstacle pixel counts (in the image).
     pub mask: MaskStats,
