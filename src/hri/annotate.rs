@@ -12,8 +12,8 @@ use crate::font::{draw_text, text_width};
 use crate::hri::HriFrame;
 use crate::hri::link::LinkState;
 use crate::plane::Plane;
-use crate::robot::picture::{draw_footprint, draw_force_arrow};
-use crate::robot::step::ObstacleStep;
+use crate::robot::ObstacleStep;
+use crate::robot::{draw_footprint, draw_force_arrow};
 use crate::teleop::FrameKind;
 
 const EDGE: Rgb<u8> = Rgb([230, 40, 40]);

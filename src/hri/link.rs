@@ -18,7 +18,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::robot::force::Force;
+use crate::robot::Force;
 use crate::teleop::FrameKind;
 
 /// Settings of the link-loss rule (see the module).
@@ -79,8 +79,8 @@ pub struct GuardedForce {
 #[derive(Clone, Debug)]
 pub struct LinkGuard {
     options: LinkLossOptions,
-    /// The last force measured on a frame that arrived.
-    last_measured: Force,
+    /// The last force measured on a frame that arrived (`None` before the first).
+    last_measured: Option<Force>,
     /// Predicted frames in a row so far.
     predicted_run: usize,
     /// Frame time of the last frame that held the force at full scale.
@@ -93,7 +93,7 @@ impl LinkGuard {
         options.validate()?;
         Ok(LinkGuard {
             options,
-            last_measured: Force::new(0.0, 0.0),
+            last_measured: None,
             predicted_run: 0,
             held_until: Duration::ZERO,
         })
@@ -101,7 +101,7 @@ impl LinkGuard {
 
     /// Forgets the measured force (after a pause in the stream).
     pub fn reset(&mut self) {
-        self.last_measured = Force::new(0.0, 0.0);
+        self.last_measured = None;
         self.predicted_run = 0;
         self.held_until = Duration::ZERO;
     }
@@ -112,10 +112,11 @@ impl LinkGuard {
     }
 
     /// The force for a frame of `kind` at frame time `time`: `measured` (the force of the
-    /// frame, used only when it arrived) or the held, decaying one.
+    /// frame, used only when it arrived; on a predicted frame only its axes are used) or the
+    /// held, decaying one.
     pub fn update(&mut self, kind: FrameKind, time: Duration, measured: Force) -> GuardedForce {
         if Self::arrived(kind) {
-            self.last_measured = measured;
+            self.last_measured = Some(measured);
             self.predicted_run = 0;
             self.held_until = time;
             return GuardedForce {
@@ -124,18 +125,20 @@ impl LinkGuard {
             };
         }
         self.predicted_run += 1;
+        let held = self
+            .last_measured
+            .unwrap_or_else(|| Force::zero(measured.axes));
         if self.predicted_run <= self.options.hold_frames {
             self.held_until = time;
             return GuardedForce {
-                force: self.last_measured,
+                force: held,
                 state: LinkState::Predicting,
             };
         }
         let since = time.saturating_sub(self.held_until).as_secs_f32();
         let left = (1.0 - since / self.options.decay.as_secs_f32()).clamp(0.0, 1.0);
-        let held = self.last_measured;
         GuardedForce {
-            force: Force::new(held.fx * left, held.fy * left),
+            force: Force::new(held.fx * left, held.fy * left, held.axes),
             state: LinkState::Lost,
         }
     }
@@ -144,6 +147,7 @@ impl LinkGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::Axes;
 
     const PERIOD: Duration = Duration::from_micros(33_333);
 
@@ -154,12 +158,16 @@ mod tests {
     #[test]
     fn arrived_frames_measure_predicted_ones_hold_then_decay_to_zero() {
         let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
-        let push = Force::new(-0.6, 0.8);
+        let push = Force::new(-0.6, 0.8, Axes::Base);
         let up = guard.update(FrameKind::Real, at(0), push);
         assert_eq!((up.force, up.state), (push, LinkState::Up));
         // Three predicted frames: held at full scale.
         for k in 1..=3 {
-            let g = guard.update(FrameKind::Predicted, at(k), Force::new(9.0, 9.0));
+            let g = guard.update(
+                FrameKind::Predicted,
+                at(k),
+                Force::new(9.0, 9.0, Axes::Base),
+            );
             assert_eq!(
                 (g.force, g.state),
                 (push, LinkState::Predicting),
@@ -184,7 +192,7 @@ mod tests {
         }
         assert_eq!(last, 0.0);
         // The link is back: the frame measures afresh.
-        let back = Force::new(0.1, 0.0);
+        let back = Force::new(0.1, 0.0, Axes::Base);
         let g = guard.update(FrameKind::Concealed { lines: 4 }, at(21), back);
         assert_eq!((g.force, g.state), (back, LinkState::Up));
     }
@@ -192,8 +200,12 @@ mod tests {
     #[test]
     fn nothing_measured_yet_is_no_force() {
         let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
-        let g = guard.update(FrameKind::Predicted, at(0), Force::new(1.0, 0.0));
-        assert_eq!(g.force, Force::new(0.0, 0.0));
+        let g = guard.update(
+            FrameKind::Predicted,
+            at(0),
+            Force::new(1.0, 0.0, Axes::Base),
+        );
+        assert_eq!(g.force, Force::zero(Axes::Base));
         assert_eq!(g.state, LinkState::Predicting);
     }
 

@@ -30,7 +30,7 @@
 //! ```no_run
 //! # fn main() -> wavegate::Result<()> {
 //! use wavegate::hri::{FrameInfo, Hri, HriOptions};
-//! use wavegate::robot::footprint::{Footprint, Point};
+//! use wavegate::robot::{Footprint, Point};
 //! use wavegate::{AuditPolicy, Checkpoint, CheckpointOptions, Gallery, Key};
 //!
 //! let gallery = Gallery::open("staff", &Key::resolve(None)?)?;
@@ -63,11 +63,11 @@ use crate::gallery::{
 };
 use crate::matcher::StaffId;
 use crate::plane::Plane;
-use crate::robot::footprint::{Footprint, Point};
-use crate::robot::force::Force;
-use crate::robot::obstacles::Units;
-use crate::robot::smoothing::{ForceFilter, SmoothingOptions};
-use crate::robot::step::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
+use crate::robot::Force;
+use crate::robot::Units;
+use crate::robot::{Footprint, Point};
+use crate::robot::{ForceFilter, SmoothingOptions};
+use crate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
 use crate::teleop::FrameKind;
 use identity::{IdentityOptions, IdentitySmoother, Observation, Vote};
 use link::{LinkGuard, LinkLossOptions, LinkState};
@@ -569,7 +569,7 @@ mod tests {
         let audit = tmp.path().join("audit.log");
         let mut hri = hri(tmp.path(), &audit);
         let face = scene(true);
-        let mut measured = Force::new(0.0, 0.0);
+        let mut measured = Force::zero(crate::robot::Axes::Image);
         for k in 0..3 {
             let out = hri.step(&face, at(k, FrameKind::Real)).unwrap();
             assert_eq!(out.link, LinkState::Up);
@@ -620,19 +620,20 @@ mod tests {
         let audit = tmp.path().join("audit.log");
         let block = scene(false);
         let empty = Plane::filled(W, H, 40u8);
-        // The block appears on the second frame: one loop sees it 1/30 s after the first
-        // frame, the other 10 frames later (the frames between were skipped). The longer
-        // step lets the filtered force go further towards the raw one.
+        // The block is gone on the second frame: one loop sees that 1/30 s after the first
+        // frame, the other 10 frames later (the frames between were skipped). The release is
+        // smoothed over time, so the longer step lets the force fall further.
         let mut after = Vec::new();
         for gap in [1, 10] {
             let mut hri = hri(tmp.path().join(gap.to_string()).as_path(), &audit);
-            hri.step(&empty, at(0, FrameKind::Real)).unwrap();
-            let out = hri.step(&block, at(gap, FrameKind::Real)).unwrap();
-            assert!(out.raw_force.magnitude > 0.1);
+            let first = hri.step(&block, at(0, FrameKind::Real)).unwrap();
+            assert!(first.force.magnitude > 0.1, "{first:?}");
+            let out = hri.step(&empty, at(gap, FrameKind::Real)).unwrap();
+            assert_eq!(out.raw_force.magnitude, 0.0);
             after.push(out.force.magnitude);
         }
         assert!(
-            after[1] > after[0],
+            after[1] < after[0],
             "filtered force after 1 and 10 periods: {after:?}"
         );
     }
