@@ -659,3 +659,80 @@ fn obstacles_heading_gives_the_base_frame_and_no_negative_zero() {
     let out = obstacles(&[img.as_os_str(), os("--robot"), os("3,32,8")]);
     assert_one_line_error(&out, "wholly inside", &[]);
 }
+
+#[test]
+fn obstacles_forward_camera_with_a_floor_rect() {
+    let dir = tmp();
+    // The camera of `forward_camera`: a bright box standing on the floor, its foot at row 90
+    // (Y = 2 m), its top at row 65; the robot 0.25 m in radius at the floor's origin, out of
+    // view (the grid's rectangle holds it).
+    let img = image::GrayImage::from_fn(160, 120, |u, v| {
+        let inside = (55..=105).contains(&u) && (65..=90).contains(&v);
+        image::Luma([if inside { 220 } else { 50 }])
+    });
+    let path = dir.path().join("forward.png");
+    img.save(&path).unwrap();
+    let g = nalgebra::Matrix3::new(100.0, 80.0, 0.0, 0.0, 40.0, 100.0, 0.0, 1.0, 0.0);
+    let h = g.try_inverse().unwrap();
+    let text: Vec<String> = (0..9).map(|i| format!("{:e}", h[(i / 3, i % 3)])).collect();
+    let hfile = dir.path().join("h.txt");
+    std::fs::write(&hfile, text.join(" ")).unwrap();
+    let out = obstacles(&[
+        path.as_os_str(),
+        os("--robot"),
+        os("0,0,0.25"),
+        os("--heading"),
+        os("90"),
+        os("--homography"),
+        hfile.as_os_str(),
+        os("--cell"),
+        os("0.02"),
+        os("--floor-rect"),
+        os("-2,-0.5,2,6"),
+        os("--d0"),
+        os("3"),
+        os("--json"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["units"], "m");
+    assert_eq!(v["axes"], "base");
+    let c = v["clearance"].as_f64().unwrap();
+    assert!(
+        (1.6..=1.9).contains(&c),
+        "clearance {c} m (the foot is 1.75 m from the rim)"
+    );
+    assert!(
+        v["force"]["fx"].as_f64().unwrap() < 0.0,
+        "pushed back: {}",
+        v["force"]
+    );
+    // Without the rectangle the horizon in view is refused, naming the option.
+    let out = obstacles(&[
+        path.as_os_str(),
+        os("--robot"),
+        os("0,2,0.25"),
+        os("--homography"),
+        hfile.as_os_str(),
+        os("--cell"),
+        os("0.02"),
+    ]);
+    assert_one_line_error(&out, "--floor-rect", &[]);
+    let out = obstacles(&[
+        path.as_os_str(),
+        os("--robot"),
+        os("0,2,0.25"),
+        os("--homography"),
+        hfile.as_os_str(),
+        os("--cell"),
+        os("0.02"),
+        os("--floor-rect"),
+        os("1,0,0,1"),
+    ]);
+    assert_one_line_error(&out, "--floor-rect", &[]);
+}
