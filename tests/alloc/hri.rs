@@ -12,7 +12,7 @@ use wavegate::gallery::{
 };
 use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::imageio::{Limits, read_grey};
-use wavegate::robot::footprint::{Footprint, Point};
+use wavegate::robot::{Footprint, Point};
 use wavegate::teleop::FrameKind;
 use wavegate::{Plane, StaffId};
 
