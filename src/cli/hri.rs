@@ -256,6 +256,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 ..Default::default()
             },
             idle: Duration::from_millis(args.idle),
+            ..Default::default()
         };
         // The socket is read on a thread of its own, so a slow step never stalls it; the
         // loop takes the newest frame and the ones it had no time for are counted.

@@ -11,8 +11,8 @@ use anyhow::{Context, bail};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
 use wavegate::predict::{Method, Predictor};
 use wavegate::teleop::{
-    ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
-    ReceiverOptions, Relay, RelayOptions, SenderOptions, ViewStats, bind_udp, send,
+    ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, MaxSize, Playout,
+    Receiver, ReceiverOptions, Relay, RelayOptions, SenderOptions, ViewStats, bind_udp, send,
 };
 
 /// The three ends of the link.
@@ -138,24 +138,35 @@ pub enum FillArg {
 /// Arguments of `wavegate teleop view`.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Playout: the first packet fixes the clock; the frame with RTP \
-    timestamp ts is due --deadline ms after its nominal arrival (first arrival + \
-    (ts - ts0) / 90 kHz). At each deadline the viewer shows what arrived: complete frames \
-    as they are, missing lines filled (see --fill), a frame of which nothing arrived as the \
-    prediction from the frames shown before it. A packet that comes after its frame was \
-    shown overwrites its lines in the kept history, so the next prediction starts from the \
-    truth. After 10 frames predicted in a row the viewer waits for the link instead of \
-    extrapolating further, and resumes at the first frame that comes. The frame size is \
-    learned from the first complete frame unless --size is given.\n\n\
+    after_help = "Playout: a frame with RTP timestamp ts is due --deadline ms after its \
+    nominal arrival, the arrival the least-delayed recent frames give it (the receiver's \
+    clock is matched to the sender's as GStreamer's rtpjitterbuffer does, so drift and a \
+    slow first packet do not accumulate). With --playout low-latency (the default) a frame \
+    whose packets are all in (RTP sequence numbers) and that is next in order is shown at \
+    once; --playout deadline holds every frame to its deadline. At the deadline the viewer \
+    shows what arrived: missing lines filled (see --fill), a frame of which nothing arrived \
+    as the prediction from the frames shown before it (once the frame period is known: \
+    --fps, or the median step between arrived frames). A packet that comes after its frame \
+    was shown overwrites its lines in the kept history, so the next prediction starts from \
+    the truth. After 10 frames predicted in a row the viewer waits for the link and resumes \
+    at the first frame that comes, however far ahead. A new sender (another SSRC) takes \
+    over once the current one has been silent for 500 ms, with its first complete frame. \
+    The frame size is learned from the first complete frame (at most --max-size) unless \
+    --size is given, and learned again when the stream's packets stop fitting it.\n\n\
+    The viewer waits for the first packet (at most --wait ms) and ends after --idle ms \
+    without an accepted packet; it exits with an error when no frame was shown, saying why \
+    packets were refused. --json reports the added latency (last packet in to frame \
+    shown) per frame, median and max.\n\n\
     --truth compares the shown frame at stream position k (frame periods since the first \
     frame shown, from the RTP timestamps) with the k-th true frame in name order, assuming \
     the first frame shown is the first one sent; --out names frames by that position. \
-    PSNR (metrics::psnr, peak 255) of a frame identical to the truth counts as 100 dB \
-    (instead of infinity) so that the mean stays finite; SSIM is scikit-image's \
-    structural_similarity defaults (7x7 window, data_range 255).\n\n\
+    Predicted frames after the last frame that arrived are neither scored nor counted nor \
+    written (the stream had ended). PSNR (metrics::psnr, peak 255) of a frame identical to \
+    the truth counts as 100 dB (instead of infinity) so that the mean stays finite; SSIM is \
+    scikit-image's structural_similarity defaults (7x7 window, data_range 255).\n\n\
     --conceal takes every predictor of `wavegate predict`; the default, wavelet, measured \
-    best on Foreman CIF at 5-20% loss (see NOTES-conceal.md); --conceal repeat --fill \
-    temporal is what a plain decoder shows."
+    best on Foreman CIF at 5-20% loss; --conceal repeat --fill temporal is what a plain \
+    decoder shows."
 )]
 pub struct ViewArgs {
     /// Address to listen on.
@@ -186,6 +197,31 @@ pub struct ViewArgs {
     /// Frame size, WIDTHxHEIGHT (default: learned from the stream).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<Geometry>,
+    /// Largest frame size learned from the stream, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "1920x1088")]
+    pub max_size: Geometry,
+    /// The sender's frame rate, when known (default: learned from the stream).
+    #[arg(long, value_name = "FPS")]
+    pub fps: Option<f64>,
+    /// When complete frames are shown.
+    #[arg(long, value_enum, default_value_t = PlayoutArg::LowLatency)]
+    pub playout: PlayoutArg,
+    /// Wait at most this many milliseconds for the first packet (default: as long as it
+    /// takes).
+    #[arg(long, value_name = "MS")]
+    pub wait: Option<u64>,
+    /// RTP payload type of the stream.
+    #[arg(long, value_name = "PT", default_value_t = 96, value_parser = clap::value_parser!(u8).range(0..=127))]
+    pub payload_type: u8,
+}
+
+/// When complete frames are shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlayoutArg {
+    /// A complete frame next in order at once; an incomplete one at its deadline.
+    LowLatency,
+    /// Every frame at its deadline.
+    Deadline,
 }
 
 fn parse_loss(text: &str) -> Result<f64, String> {
@@ -312,10 +348,27 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
             args.deadline
         );
     }
+    let frame_period = match args.fps {
+        Some(fps) if fps.is_finite() && (0.1..=1000.0).contains(&fps) => {
+            Some((90_000.0 / fps).round() as u32)
+        }
+        Some(fps) => bail!("--fps {fps}: expected a frame rate from 0.1 to 1000"),
+        None => None,
+    };
     let options = ReceiverOptions {
         jitter: JitterOptions {
             deadline: Duration::from_millis(args.deadline),
             geometry: args.size,
+            max_size: MaxSize {
+                width: args.max_size.width(),
+                height: args.max_size.height(),
+            },
+            frame_period,
+            playout: match args.playout {
+                PlayoutArg::LowLatency => Playout::LowLatency,
+                PlayoutArg::Deadline => Playout::Deadline,
+            },
+            payload_type: args.payload_type,
             conceal: ConcealOptions {
                 fill: match args.fill {
                     FillArg::Best => Fill::Best,
@@ -328,9 +381,13 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
             ..Default::default()
         },
         idle: Duration::from_millis(args.idle),
+        wait: args.wait.map(Duration::from_millis),
     };
     let mut receiver = Receiver::bind(args.listen, options, predictor)?;
     let mut stats = ViewStats::new();
+    // Predicted frames are written once a later frame arrived (after the end of the
+    // stream they are not shown for anything).
+    let mut unwritten: Vec<(usize, wavegate::Plane<u8>)> = Vec::new();
     while args.frames.is_none_or(|n| stats.frames() < n) {
         let Some(shown) = receiver.next_frame()? else {
             break;
@@ -339,16 +396,35 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
         let true_frame = truth.as_ref().and_then(|t| t.get(index));
         stats.record(&shown, true_frame);
         if let Some(out) = &args.out {
+            if stats.pending_predicted() > 0 {
+                unwritten.push((index, shown.shown.frame.clone()));
+                continue;
+            }
+            for (k, frame) in unwritten.drain(..) {
+                write_png_grey(out.join(format!("frame_{k:05}.png")), &frame)?;
+            }
             write_png_grey(out.join(format!("frame_{index:05}.png")), shown.shown.frame)?;
         }
     }
+    let refused = receiver.refusal_summary().map(|r| r.to_string());
+    stats.set_refused(refused.clone());
     let summary = stats.summary(receiver.counts(), truth.is_some());
+    if summary.frames == 0 {
+        let why = match (&refused, args.wait) {
+            (Some(r), _) => r.clone(),
+            (None, Some(ms)) => format!("no packet arrived within {ms} ms"),
+            (None, None) => "no packet arrived".into(),
+        };
+        bail!("no frame shown on {}: {why}", args.listen);
+    }
     let psnr = summary
         .psnr_mean
         .map_or(String::new(), |p| format!(", mean PSNR {p:.2} dB"));
+    let refused = refused.map_or(String::new(), |r| format!("; {r}"));
     let text = format!(
         "showed {} frames ({} on time): {} concealed ({} lines), {} predicted; packets {} \
-         received, {} late, {} dropped; step {:.2} ms median{psnr}",
+         received, {} late, {} lost, {} dropped; step {:.2} ms median; added latency \
+         {:.2} ms median, {:.2} ms max{psnr}{refused}",
         summary.frames,
         summary.on_time,
         summary.frames_concealed,
@@ -356,8 +432,11 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
         summary.frames_predicted,
         summary.packets.received,
         summary.packets.late,
+        summary.packets.lost,
         summary.packets.dropped,
         summary.step_ms.median,
+        summary.latency_ms.median,
+        summary.latency_ms.max,
     );
     emit(json, &summary, &text)?;
     Ok(ExitCode::SUCCESS)

@@ -51,7 +51,9 @@ pub trait Predictor {
 
 /// Checks that `history` is not empty and that all its frames have one size; returns it.
 pub(crate) fn check_history(history: &[&Plane<u8>]) -> Result<(usize, usize)> {
-    let first = history.first().ok_or(Error::Parameter {
+    // `ok_or_else`: the error's String is built only on the error path (the check runs
+    // once per predicted frame, which must not allocate).
+    let first = history.first().ok_or_else(|| Error::Parameter {
         name: "history",
         value: "0 frames".into(),
         expected: "at least one past frame",

@@ -202,6 +202,7 @@ mod tests {
                 ..Default::default()
             },
             idle: Duration::from_millis(1200),
+            wait: Some(Duration::from_secs(20)),
         };
         let receiver =
             BackgroundReceiver::spawn("127.0.0.1:0".parse().unwrap(), options, Repeat).unwrap();

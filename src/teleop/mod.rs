@@ -5,7 +5,9 @@
 //! - [`rtp`] and [`rfc4175`]: packets, written and parsed from untrusted bytes;
 //! - [`sender`]: paces frames in real time;
 //! - [`relay`]: a lossy network (seeded Gilbert–Elliott loss, delay, jitter);
-//! - [`jitter`] and [`conceal`]: the jitter buffer and the concealing viewer;
+//! - [`jitter`] and [`conceal`]: the jitter buffer (source lock and re-lock, sequence
+//!   statistics, frame assembly, playout with skew and low-latency release) and the
+//!   concealing viewer;
 //! - [`receiver`]: the socket-side receiver yielding one shown frame per deadline, marked
 //!   real, concealed (with how many lines) or predicted;
 //! - [`background`]: that receiver on a thread of its own, for a consumer slower than the
@@ -28,12 +30,15 @@ pub mod view;
 
 pub use background::{BackgroundReceiver, LiveFrame};
 pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
-pub use jitter::{FrameKind, JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
-pub use receiver::{Receiver, ReceiverOptions, Shown};
+pub use jitter::{
+    FrameKind, JitterBuffer, JitterOptions, MaxSize, PacketCounts, Playout, Refusal,
+    RefusalSummary, Refusals, ShownFrame,
+};
+pub use receiver::{ReceivedFrame, Receiver, ReceiverOptions};
 pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};
 pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions};
 pub use sender::{SendSummary, SenderOptions, send};
-pub use view::{ViewStats, ViewSummary};
+pub use view::{LatencyMs, ViewStats, ViewSummary};
 
 /// Socket receive buffer asked for: a few CIF frames, so bursts are not lost in the kernel.
 const RECV_BUFFER_BYTES: i32 = 8 << 20;

@@ -5,7 +5,10 @@ use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 use crate::predict::Predictor;
-use crate::teleop::jitter::{JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
+use crate::teleop::jitter::{
+    JitterBuffer, JitterOptions, PacketCounts, RefusalSummary, Refusals, ShownFrame,
+};
+use crate::teleop::rtp::PacketError;
 use crate::{Error, Result};
 
 /// Receive buffer for one datagram: a packet filling it is longer than any we accept.
@@ -16,27 +19,36 @@ pub const MAX_PACKET: usize = 9000;
 pub struct ReceiverOptions {
     /// The jitter buffer's settings.
     pub jitter: JitterOptions,
-    /// The stream ends after this long without any packet.
+    /// The stream ends after this long without an accepted packet (refused packets and
+    /// packets of a source not locked yet are no sign of life).
     pub idle: Duration,
+    /// How long to wait for the first packet; `None` waits as long as it takes. Refused
+    /// packets alone end the wait after `idle`.
+    pub wait: Option<Duration>,
 }
 
 impl Default for ReceiverOptions {
-    /// The jitter buffer's defaults and 2 s idle.
+    /// The jitter buffer's defaults, 2 s idle, waiting for the first packet for ever.
     fn default() -> Self {
         ReceiverOptions {
             jitter: JitterOptions::default(),
             idle: Duration::from_secs(2),
+            wait: None,
         }
     }
 }
 
-/// A frame shown by the receiver, with whether it was shown by its deadline.
+/// A frame shown by the receiver, with whether it was shown by its deadline and the delay
+/// the receiver added to it.
 #[derive(Debug)]
-pub struct Shown<'a> {
+pub struct ReceivedFrame<'a> {
     /// The frame and how it was made.
     pub shown: ShownFrame<'a>,
     /// True when it was ready no later than its deadline.
     pub on_time: bool,
+    /// Added latency: from the frame's last packet in to the frame ready to show (`None`
+    /// for a predicted frame).
+    pub latency: Option<Duration>,
 }
 
 /// Receives an RTP/RFC 4175 stream on UDP and shows one frame per deadline.
@@ -64,6 +76,8 @@ pub struct Receiver<P: Predictor> {
     /// How long after the planned wake-up the last frames were ready (scheduling delay of
     /// a loaded machine plus the concealment step), newest last.
     overruns: std::collections::VecDeque<Duration>,
+    /// The last accepted packet, kept across a re-lock (which forgets the old source's).
+    last_accepted: Option<Instant>,
 }
 
 /// Frames shown with a cautious guard (a quarter of the deadline, doubled) before the
@@ -85,6 +99,7 @@ impl<P: Predictor> Receiver<P> {
             datagram: vec![0; MAX_PACKET],
             started: Instant::now(),
             overruns: std::collections::VecDeque::with_capacity(OVERRUN_WINDOW),
+            last_accepted: None,
         })
     }
 
@@ -99,6 +114,34 @@ impl<P: Predictor> Receiver<P> {
     /// Packet counters so far.
     pub fn counts(&self) -> PacketCounts {
         self.buffer.counts()
+    }
+
+    /// Why packets were refused, by reason.
+    pub fn refusals(&self) -> &Refusals {
+        self.buffer.refusals()
+    }
+
+    /// The most frequent reason packets were refused, as one line.
+    pub fn refusal_summary(&self) -> Option<RefusalSummary> {
+        self.buffer.refusals().summary()
+    }
+
+    /// True once a packet of the stream was accepted.
+    pub fn heard(&self) -> bool {
+        self.buffer.last_accepted().is_some()
+    }
+
+    /// When the stream ends for lack of packets: `idle` after the last accepted packet;
+    /// before any, `idle` after the first refused one, or `wait` after the start (`None`:
+    /// never).
+    fn idle_end(&self) -> Option<Instant> {
+        if let Some(at) = self.buffer.last_accepted().or(self.last_accepted) {
+            return Some(at + self.options.idle);
+        }
+        if let Some(first) = self.buffer.first_packet() {
+            return Some(first + self.options.idle);
+        }
+        self.options.wait.map(|w| self.started + w)
     }
 
     /// The margin before a deadline at which the receiver stops waiting: the configured
@@ -117,19 +160,24 @@ impl<P: Predictor> Receiver<P> {
         self.options.jitter.guard.max(adaptive).min(cap)
     }
 
-    /// Waits for the next slot's deadline, taking packets meanwhile, and shows it; `None`
-    /// when no packet has come for the idle time (the stream ended).
+    /// Waits for the next slot, taking packets meanwhile, and shows it; `None` when no
+    /// packet was accepted for the idle time (the stream ended) or none came within the
+    /// wait.
     ///
-    /// It stops waiting a guard before the deadline (see the module) so that the frame is
-    /// ready by it even on a loaded machine.
-    pub fn next_frame(&mut self) -> Result<Option<Shown<'_>>> {
+    /// A complete frame next in order (low-latency playout) is shown at once; otherwise it
+    /// stops waiting a guard before the deadline (see the module) so that the frame is ready
+    /// by it even on a loaded machine.
+    pub fn next_frame(&mut self) -> Result<Option<ReceivedFrame<'_>>> {
         let mut planned;
         loop {
             let now = Instant::now();
-            let quiet_since = self.buffer.last_packet().unwrap_or(self.started);
-            let idle_end = quiet_since + self.options.idle;
-            if now >= idle_end {
+            let idle_end = self.idle_end();
+            if idle_end.is_some_and(|end| now >= end) {
                 return Ok(None);
+            }
+            if self.buffer.next_ready() {
+                planned = None;
+                break;
             }
             let guard = self.guard();
             let wake = self
@@ -140,7 +188,12 @@ impl<P: Predictor> Receiver<P> {
             if wake.is_some_and(|w| now >= w) {
                 break;
             }
-            let until = wake.map_or(idle_end, |w| w.min(idle_end));
+            // Without a slot or an end in sight, wake now and then to look again.
+            let until = match (wake, idle_end) {
+                (Some(w), Some(e)) => w.min(e),
+                (Some(t), None) | (None, Some(t)) => t,
+                (None, None) => now + Duration::from_millis(500),
+            };
             let timeout = until.saturating_duration_since(now);
             if let Some(len) =
                 crate::teleop::recv_timeout(&self.socket, &mut self.datagram, timeout)?
@@ -148,15 +201,21 @@ impl<P: Predictor> Receiver<P> {
                 let bytes = &self.datagram[..len];
                 if len == self.datagram.len() {
                     // Possibly truncated: refuse it like any other bad packet.
-                    let _ = self.buffer.push(&[], Instant::now());
+                    let limit = self.datagram.len();
+                    self.buffer
+                        .refuse(PacketError::TooLong { limit }.into(), Instant::now());
                 } else {
                     let _ = self.buffer.push(bytes, Instant::now());
                 }
             }
         }
+        if let Some(at) = self.buffer.last_accepted() {
+            self.last_accepted = Some(at);
+        }
         let shown = self.buffer.show()?;
         Ok(shown.map(|shown| {
             let ready = Instant::now();
+            let latency = shown.arrived.map(|at| ready.saturating_duration_since(at));
             let on_time = ready <= shown.due;
             if let Some(planned) = planned {
                 if self.overruns.len() == OVERRUN_WINDOW {
@@ -165,7 +224,11 @@ impl<P: Predictor> Receiver<P> {
                 self.overruns
                     .push_back(ready.saturating_duration_since(planned));
             }
-            Shown { shown, on_time }
+            ReceivedFrame {
+                shown,
+                on_time,
+                latency,
+            }
         }))
     }
 }
@@ -189,6 +252,7 @@ mod tests {
                 ..Default::default()
             },
             idle: Duration::from_millis(1500),
+            wait: Some(Duration::from_secs(20)),
         };
         let listen = "127.0.0.1:0".parse().unwrap();
         let mut receiver = Receiver::bind(listen, options, Repeat).unwrap();

@@ -43,6 +43,8 @@ unsafe impl GlobalAlloc for Counting {
     }
 }
 
+mod jitter;
+
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 

@@ -1054,7 +1054,8 @@ mod tests {
             assert!(jb.push(bytes, t0).is_err());
         }
         assert_eq!(jb.counts().dropped, 5);
-        assert_eq!(jb.counts().duplicates, 1);
+        // The cut packet and the repeated one carry a number received already.
+        assert_eq!(jb.counts().duplicates, 2);
         assert_eq!(jb.counts().received, 1);
     }
 
@@ -1151,12 +1152,15 @@ mod tests {
         }
         sim.advance(at(140));
         let after: Vec<&Seen> = sim.seen.iter().filter(|s| s.at >= at(110)).collect();
-        assert_eq!(after.len(), 20, "{:?}", after.iter().map(|s| s.kind).collect::<Vec<_>>());
-        assert!(after.iter().all(|s| s.kind == FrameKind::Real));
+        let kinds: Vec<FrameKind> = after.iter().map(|s| s.kind).collect();
+        // The 20 frames after the gap are real (predictions follow the end of the stream).
+        assert!(kinds[..20].iter().all(|k| *k == FrameKind::Real), "{kinds:?}");
+        assert!(kinds[20..].iter().all(|k| *k == FrameKind::Predicted), "{kinds:?}");
         assert_eq!(after[0].at, at(110), "shown at its last packet");
         assert_eq!(after[0].position, 110);
         assert_eq!(after[0].frame, frame(110));
-        let predicted = sim.seen.iter().filter(|s| s.kind == FrameKind::Predicted);
+        let gap = sim.seen.iter().filter(|s| s.at < at(110));
+        let predicted = gap.filter(|s| s.kind == FrameKind::Predicted);
         assert_eq!(predicted.count(), 10, "the longest predicted run, then waiting");
     }
 

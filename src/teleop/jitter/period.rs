@@ -70,8 +70,8 @@ mod tests {
             assert_eq!(p.period(), None, "one frame says nothing");
             p.arrived(period);
             assert_eq!(p.period(), Some(period));
-            // Losses (steps of 2 and 3 periods) and a reordered frame do not move it.
-            for k in [3, 5, 4, 6, 9, 10, 11] {
+            // Losses (steps of 2 periods) and a reordered frame do not move it.
+            for k in [2, 3, 5, 4, 6, 7, 9, 10, 12, 13] {
                 p.arrived(k * period);
                 assert_eq!(p.period(), Some(period), "after frame {k}");
             }
