@@ -221,38 +221,62 @@ fn gstreamer_rtpvrawdepay_receives_send_byte_for_byte() {
     );
 }
 
-#[test]
-fn a_lossy_relay_is_concealed_and_counted() {
-    let tmp = tempfile::tempdir().unwrap();
-    let frames: Vec<_> = (0..10).map(frame).collect();
-    let dir = tmp.path().join("frames");
-    std::fs::create_dir(&dir).unwrap();
-    write_frames(&dir, &frames);
-    let (relay_port, view_port) = (free_port(), free_port());
-    let mut view = Command::new(BIN)
-        .args([
-            "teleop",
-            "view",
-            "--listen",
-            &format!("127.0.0.1:{view_port}"),
-        ])
-        .args([
-            "--deadline",
-            "150",
-            "--idle",
-            "3000",
-            "--frames",
-            "10",
-            "--json",
-        ])
-        .args(["--size", &format!("{W}x{H}")])
-        .arg("--truth")
-        .arg(&dir)
+/// Starts `teleop view` on a free port with `args`; returns it and its address.
+fn start_view(args: &[&str], truth: Option<&Path>) -> (Child, String) {
+    let port = free_port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut c = Command::new(BIN);
+    c.args(["teleop", "view", "--listen", &listen, "--json"]).args(args);
+    if let Some(dir) = truth {
+        c.arg("--truth").arg(dir);
+    }
+    let mut view = c
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap();
-    wait_bound(view_port, &mut view);
+        .expect("start wavegate teleop view");
+    wait_bound(port, &mut view);
+    (view, listen)
+}
+
+/// Runs `teleop send` of `dir` to `to` with `args`; returns its JSON summary.
+fn run_send(dir: &Path, to: &str, args: &[&str]) -> serde_json::Value {
+    let sent = Command::new(BIN)
+        .args(["teleop", "send", "--json", "--dir"])
+        .arg(dir)
+        .args(["--to", to])
+        .args(args)
+        .output()
+        .expect("run wavegate teleop send");
+    assert!(
+        sent.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sent.stderr)
+    );
+    serde_json::from_slice(&sent.stdout).expect("send's JSON summary")
+}
+
+/// The JSON summary of a viewer that exited 0.
+fn view_summary(view: Child) -> serde_json::Value {
+    let viewed = wait_bounded(view, Duration::from_secs(60));
+    assert_eq!(
+        viewed.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&viewed.stderr)
+    );
+    serde_json::from_slice(&viewed.stdout).expect("view's JSON summary")
+}
+
+/// One lossy run through the relay (10% loss, seed 5) viewed with `conceal` arguments:
+/// the viewer's and the relay's summaries.
+fn lossy_run(dir: &Path, conceal: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let size = format!("{W}x{H}");
+    let mut args = vec!["--deadline", "150", "--idle", "3000", "--frames", "10"];
+    args.extend(["--size", &size]);
+    args.extend(conceal);
+    let (view, view_at) = start_view(&args, Some(dir));
+    let relay_port = free_port();
     let mut relay = Command::new(BIN)
         .args([
             "teleop",
@@ -260,40 +284,44 @@ fn a_lossy_relay_is_concealed_and_counted() {
             "--listen",
             &format!("127.0.0.1:{relay_port}"),
         ])
-        .args(["--to", &format!("127.0.0.1:{view_port}")])
+        .args(["--to", &view_at])
         .args([
-            "--loss", "20%", "--burst", "2", "--seed", "5", "--idle", "2000", "--json",
+            "--loss", "10%", "--burst", "2", "--seed", "5", "--idle", "2000", "--json",
         ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     wait_bound(relay_port, &mut relay);
-    let sent = Command::new(BIN)
-        .args([
-            "teleop",
-            "send",
-            "--json",
-            "--interleave",
-            "--mtu",
-            "200",
-            "--dir",
-        ])
-        .arg(&dir)
-        .args(["--to", &format!("127.0.0.1:{relay_port}")])
-        .output()
-        .unwrap();
-    assert!(
-        sent.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sent.stderr)
+    let sent = run_send(
+        dir,
+        &format!("127.0.0.1:{relay_port}"),
+        &["--interleave", "--mtu", "200"],
     );
     let relayed = wait_bounded(relay, Duration::from_secs(30));
-    let viewed = wait_bounded(view, Duration::from_secs(30));
     let relay: serde_json::Value = serde_json::from_slice(&relayed.stdout).unwrap();
-    let view: serde_json::Value = serde_json::from_slice(&viewed.stdout).unwrap();
-    let sent: serde_json::Value = serde_json::from_slice(&sent.stdout).unwrap();
+    let view = view_summary(view);
     assert_eq!(relay["received"], sent["packets"], "{relay}");
+    (view, relay)
+}
+
+/// Smooth content panning 2 pixels a frame (what a camera on a moving robot sees).
+fn panning(k: usize) -> Plane<u8> {
+    Plane::from_fn(W, H, |x, y| {
+        let (x, y) = ((x + 2 * k) as f64, y as f64);
+        (128.0 + 50.0 * (x / 5.0).sin() * (y / 7.0).cos() + 30.0 * (x / 11.0 + y / 9.0).sin())
+            .round() as u8
+    })
+}
+
+#[test]
+fn a_lossy_relay_is_concealed_and_counted_and_beats_a_plain_decoder_by_2_db() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames: Vec<_> = (0..10).map(panning).collect();
+    let dir = tmp.path().join("frames");
+    std::fs::create_dir(&dir).unwrap();
+    write_frames(&dir, &frames);
+    let (view, relay) = lossy_run(&dir, &[]);
     assert!(relay["lost"].as_u64().unwrap() > 0, "{relay}");
     assert_eq!(view["frames"], 10, "{view}");
     assert_eq!(
@@ -301,11 +329,120 @@ fn a_lossy_relay_is_concealed_and_counted() {
         "{view} {relay}"
     );
     assert!(view["lines_concealed"].as_u64().unwrap() > 0, "{view}");
-    let psnr = view["psnr_mean"].as_f64().unwrap();
-    assert!(psnr > 10.0 && psnr <= 100.0, "{view}");
-    for key in ["on_time", "frames_predicted", "ssim_mean"] {
+    for key in ["on_time", "frames_predicted", "ssim_mean", "latency_ms"] {
         assert!(view.get(key).is_some(), "{key} missing from {view}");
     }
+    // The same losses (same seed, same packets) shown as a plain decoder would.
+    let (plain, plain_relay) = lossy_run(&dir, &["--conceal", "repeat", "--fill", "temporal"]);
+    assert_eq!(plain_relay["lost"], relay["lost"], "same seed, same losses");
+    let (ours, theirs) = (
+        view["psnr_mean"].as_f64().unwrap(),
+        plain["psnr_mean"].as_f64().unwrap(),
+    );
+    assert!(
+        ours >= theirs + 2.0,
+        "concealment {ours:.2} dB vs repeat {theirs:.2} dB: {view} {plain}"
+    );
+}
+
+#[test]
+fn a_lossless_90_frame_run_scores_90_frames_and_no_prediction_after_the_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames: Vec<_> = (0..90).map(frame).collect();
+    let dir = tmp.path().join("frames");
+    std::fs::create_dir(&dir).unwrap();
+    write_frames(&dir, &frames);
+    let (view, at) = start_view(&["--deadline", "200", "--idle", "1500"], Some(&dir));
+    run_send(&dir, &at, &["--fps", "30"]);
+    let view = view_summary(view);
+    assert_eq!(view["frames"], 90, "{view}");
+    assert_eq!(view["frames_predicted"], 0, "{view}");
+    assert_eq!(view["frames_without_truth"], 0, "{view}");
+    assert!(view["predicted_after_end"].as_u64().unwrap() <= 10, "{view}");
+    // Loopback loses nothing; a loaded machine may conceal a frame or two.
+    let psnr = view["psnr_mean"].as_f64().unwrap();
+    assert!(psnr > 90.0, "{view}");
+    let latency = view["latency_ms"]["median"].as_f64().unwrap();
+    assert!(latency < 50.0, "added latency {latency} ms median: {view}");
+}
+
+#[test]
+fn a_restarted_sender_is_viewed_again_through_real_sockets() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames: Vec<_> = (0..30).map(frame).collect();
+    let dir = tmp.path().join("frames");
+    std::fs::create_dir(&dir).unwrap();
+    write_frames(&dir, &frames);
+    let (view, at) = start_view(&["--deadline", "100", "--idle", "4000"], None);
+    let first = run_send(&dir, &at, &["--fps", "30"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let second = run_send(&dir, &at, &["--fps", "30"]);
+    let view = view_summary(view);
+    let sent = first["packets"].as_u64().unwrap() + second["packets"].as_u64().unwrap();
+    assert_eq!(view["packets"]["received"], sent, "{view}");
+    assert_eq!(view["packets"]["dropped"], 0, "{view}");
+    assert_eq!(view["packets"]["relocks"], 1, "{view}");
+    let shown = view["frames"].as_u64().unwrap();
+    let made_up = view["frames_predicted"].as_u64().unwrap()
+        + view["frames_concealed"].as_u64().unwrap();
+    // Both runs' 60 frames real (a loaded machine may conceal one or two), at most the
+    // longest predicted run between them.
+    assert!(shown - made_up >= 57, "{view}");
+    assert!(view["frames_predicted"].as_u64().unwrap() <= 10, "{view}");
+}
+
+/// Sends 6 frames with payload type `pt` from a plain socket to `to`, at 30 fps.
+fn send_with_payload_type(to: &str, pt: u8) {
+    let geometry = Geometry::new(W, H).unwrap();
+    let options = PacketizerOptions {
+        payload_type: pt,
+        ssrc: 77,
+        ..Default::default()
+    };
+    let mut packetizer = Packetizer::new(geometry, options).unwrap();
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for k in 0..FRAMES {
+        let batch = packetizer.packetize(&frame(k), 3000 * k as u32).unwrap();
+        for bytes in batch.iter() {
+            socket.send_to(bytes, to).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(33));
+    }
+}
+
+#[test]
+fn view_waits_for_its_sender_and_says_why_packets_are_refused() {
+    // Nothing comes within --wait: an error naming the wait.
+    let (view, _) = start_view(&["--deadline", "100", "--wait", "300"], None);
+    let out = wait_bounded(view, Duration::from_secs(30));
+    assert_json_error(&out, "no packet arrived within 300 ms");
+    // GStreamer's rtpvrawpay pt=97 to a viewer expecting 96: refused, and said so.
+    let (view, at) = start_view(&["--deadline", "100", "--idle", "800"], None);
+    send_with_payload_type(&at, 97);
+    let out = wait_bounded(view, Duration::from_secs(30));
+    assert_json_error(&out, "packets refused: payload type 97, expected 96");
+    // The viewer started first waits longer than its idle time for the sender.
+    let (view, at) = start_view(
+        &["--deadline", "100", "--idle", "800", "--payload-type", "97"],
+        None,
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    send_with_payload_type(&at, 97);
+    let summary = view_summary(view);
+    assert_eq!(summary["frames"], FRAMES, "{summary}");
+    assert_eq!(summary["packets"]["dropped"], 0, "{summary}");
+}
+
+/// Asserts exit 2 and, with `--json`, one JSON object on stdout whose error names
+/// `must_name`.
+#[track_caller]
+fn assert_json_error(out: &Output, must_name: &str) {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "stdout: {stdout}");
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    let value: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
+    let error = value["error"].as_str().unwrap_or_default();
+    assert!(error.contains(must_name), "{error:?} does not name {must_name:?}");
 }
 
 /// Asserts exit 2, one line on stderr naming `must_name`, no panic.

@@ -153,9 +153,10 @@ impl SequenceStats {
             SeqVerdict::Duplicate => self.duplicates += 1,
             SeqVerdict::Jump => self.bad_seq = Some(seq.wrapping_add(1)),
             SeqVerdict::Valid { extended, .. } => {
+                let delta = u32::from(seq.wrapping_sub(self.max_seq));
                 let restart = self.started
                     && self.bad_seq == Some(seq)
-                    && u32::from(seq.wrapping_sub(self.max_seq)) >= MAX_DROPOUT;
+                    && (MAX_DROPOUT..=(1 << 16) - MAX_MISORDER).contains(&delta);
                 if !self.started || restart {
                     // The packet before (the jump) belongs to the new run too.
                     self.init(seq.wrapping_sub(u16::from(restart)));
