@@ -255,7 +255,10 @@ mod tests {
             stats.record(&received(FrameKind::Predicted, &grey, 0), Some(&truth));
         }
         let s = stats.summary(PacketCounts::default(), true);
-        assert_eq!((s.frames, s.frames_predicted, s.predicted_after_end), (3, 1, 10));
+        assert_eq!(
+            (s.frames, s.frames_predicted, s.predicted_after_end),
+            (3, 1, 10)
+        );
         let grey_psnr = score_frame(&grey, &truth, &mut Ssim::new()).unwrap().psnr;
         let mean = (2.0 * PSNR_CAP_DB + grey_psnr) / 3.0;
         assert!((s.psnr_mean.unwrap() - mean).abs() < 1e-9);

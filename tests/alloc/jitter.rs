@@ -74,5 +74,8 @@ fn push_and_show_allocate_nothing_per_frame_with_or_without_loss() {
         }
     });
     assert_eq!(counted, 0, "allocations in 100 warmed-up frames");
-    assert!(kinds.iter().all(|&n| n > 0), "real, concealed, predicted: {kinds:?}");
+    assert!(
+        kinds.iter().all(|&n| n > 0),
+        "real, concealed, predicted: {kinds:?}"
+    );
 }

@@ -226,7 +226,8 @@ fn start_view(args: &[&str], truth: Option<&Path>) -> (Child, String) {
     let port = free_port();
     let listen = format!("127.0.0.1:{port}");
     let mut c = Command::new(BIN);
-    c.args(["teleop", "view", "--listen", &listen, "--json"]).args(args);
+    c.args(["teleop", "view", "--listen", &listen, "--json"])
+        .args(args);
     if let Some(dir) = truth {
         c.arg("--truth").arg(dir);
     }
@@ -358,7 +359,10 @@ fn a_lossless_90_frame_run_scores_90_frames_and_no_prediction_after_the_end() {
     assert_eq!(view["frames"], 90, "{view}");
     assert_eq!(view["frames_predicted"], 0, "{view}");
     assert_eq!(view["frames_without_truth"], 0, "{view}");
-    assert!(view["predicted_after_end"].as_u64().unwrap() <= 10, "{view}");
+    assert!(
+        view["predicted_after_end"].as_u64().unwrap() <= 10,
+        "{view}"
+    );
     // Loopback loses nothing; a loaded machine may conceal a frame or two.
     let psnr = view["psnr_mean"].as_f64().unwrap();
     assert!(psnr > 90.0, "{view}");
@@ -383,8 +387,8 @@ fn a_restarted_sender_is_viewed_again_through_real_sockets() {
     assert_eq!(view["packets"]["dropped"], 0, "{view}");
     assert_eq!(view["packets"]["relocks"], 1, "{view}");
     let shown = view["frames"].as_u64().unwrap();
-    let made_up = view["frames_predicted"].as_u64().unwrap()
-        + view["frames_concealed"].as_u64().unwrap();
+    let made_up =
+        view["frames_predicted"].as_u64().unwrap() + view["frames_concealed"].as_u64().unwrap();
     // Both runs' 60 frames real (a loaded machine may conceal one or two), at most the
     // longest predicted run between them.
     assert!(shown - made_up >= 57, "{view}");
@@ -442,7 +446,10 @@ fn assert_json_error(out: &Output, must_name: &str) {
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
     let value: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
     let error = value["error"].as_str().unwrap_or_default();
-    assert!(error.contains(must_name), "{error:?} does not name {must_name:?}");
+    assert!(
+        error.contains(must_name),
+        "{error:?} does not name {must_name:?}"
+    );
 }
 
 /// Asserts exit 2, one line on stderr naming `must_name`, no panic.

@@ -147,8 +147,7 @@ impl Frames {
             return Slot::Existing(i);
         }
         if self.pending.len() >= self.limit {
-            let Some((far, _)) = self.pending.iter().enumerate().max_by_key(|(_, a)| a.rel)
-            else {
+            let Some((far, _)) = self.pending.iter().enumerate().max_by_key(|(_, a)| a.rel) else {
                 return Slot::Full;
             };
             if self.pending[far].rel < rel {
@@ -275,7 +274,11 @@ mod tests {
         frames.note(j, info(14, true, false, t));
         frames.note(j, info(13, false, false, t));
         assert!(frames.first().unwrap().1);
-        assert_eq!(frames.first().unwrap().0.mask, Plane::new(4, 2), "reused mask cleared");
+        assert_eq!(
+            frames.first().unwrap().0.mask,
+            Plane::new(4, 2),
+            "reused mask cleared"
+        );
     }
 
     #[test]

@@ -39,7 +39,9 @@ impl Held {
 
     /// The held packets, oldest first.
     pub(crate) fn iter(&self) -> impl Iterator<Item = (Instant, &[u8])> {
-        self.items[..self.len].iter().map(|(at, b)| (*at, b.as_slice()))
+        self.items[..self.len]
+            .iter()
+            .map(|(at, b)| (*at, b.as_slice()))
     }
 }
 
@@ -58,6 +60,9 @@ mod tests {
         assert_eq!(got, [&b"ab"[..], &b"cde"[..]]);
         assert_eq!(held.clear(), 2);
         assert!(held.push(b"g", t, 2));
-        assert_eq!(held.iter().map(|(_, b)| b.to_vec()).collect::<Vec<_>>(), [b"g"]);
+        assert_eq!(
+            held.iter().map(|(_, b)| b.to_vec()).collect::<Vec<_>>(),
+            [b"g"]
+        );
     }
 }

@@ -754,7 +754,8 @@ impl<P: Predictor> JitterBuffer<P> {
         for (slot, kept) in past.iter_mut().zip(self.history.iter()) {
             *slot = &kept.frame;
         }
-        self.predictor.predict_into(&past[..n], &mut self.prediction)?;
+        self.predictor
+            .predict_into(&past[..n], &mut self.prediction)?;
         Ok(true)
     }
 
@@ -810,9 +811,11 @@ impl<P: Predictor> JitterBuffer<P> {
             frame,
             mask,
         });
-        self.schedule
-            .shown(next.rel, kind == FrameKind::Predicted);
-        let period = self.schedule.period().unwrap_or(i64::from(VIDEO_CLOCK_HZ / 30));
+        self.schedule.shown(next.rel, kind == FrameKind::Predicted);
+        let period = self
+            .schedule
+            .period()
+            .unwrap_or(i64::from(VIDEO_CLOCK_HZ / 30));
         let (base_position, base_rel) = match self.position_base {
             Some((p, r)) if next.rel >= r => (p, r),
             _ => {
@@ -1072,9 +1075,16 @@ mod tests {
         }
         let n = jb.counts().dropped;
         assert!(n > 0 && jb.counts().received == 0);
-        assert_eq!(jb.last_accepted(), None, "refused packets are no sign of life");
+        assert_eq!(
+            jb.last_accepted(),
+            None,
+            "refused packets are no sign of life"
+        );
         let line = jb.refusals().summary().unwrap().to_string();
-        assert_eq!(line, format!("{n} packets refused: payload type 97, expected 96"));
+        assert_eq!(
+            line,
+            format!("{n} packets refused: payload type 97, expected 96")
+        );
     }
 
     /// A sender of `W × H` frames at `fps` from `ssrc`, frame `k` showing `frame(base + k)`.
@@ -1133,7 +1143,10 @@ mod tests {
             assert_eq!(s.frame, frame(100 + k), "frame {k} of the new sender");
         }
         assert_eq!(sim.jb.counts().relocks, 1);
-        let old_real = sim.seen.iter().filter(|s| s.at < restart && s.kind == FrameKind::Real);
+        let old_real = sim
+            .seen
+            .iter()
+            .filter(|s| s.at < restart && s.kind == FrameKind::Real);
         assert_eq!(old_real.count(), 30);
     }
 
@@ -1154,14 +1167,26 @@ mod tests {
         let after: Vec<&Seen> = sim.seen.iter().filter(|s| s.at >= at(110)).collect();
         let kinds: Vec<FrameKind> = after.iter().map(|s| s.kind).collect();
         // The 20 frames after the gap are real (predictions follow the end of the stream).
-        assert!(kinds[..20].iter().all(|k| *k == FrameKind::Real), "{kinds:?}");
-        assert!(kinds[20..].iter().all(|k| *k == FrameKind::Predicted), "{kinds:?}");
+        assert!(
+            kinds[..20].iter().all(|k| *k == FrameKind::Real),
+            "{kinds:?}"
+        );
+        assert!(
+            kinds[20..].iter().all(|k| *k == FrameKind::Predicted),
+            "{kinds:?}"
+        );
         assert_eq!(after[0].at, at(110), "shown at its last packet");
+        assert_eq!(after[0].arrived, Some(at(110)));
+        assert!(after[..20].iter().all(|s| s.at <= s.due), "before the deadlines");
         assert_eq!(after[0].position, 110);
         assert_eq!(after[0].frame, frame(110));
         let gap = sim.seen.iter().filter(|s| s.at < at(110));
         let predicted = gap.filter(|s| s.kind == FrameKind::Predicted);
-        assert_eq!(predicted.count(), 10, "the longest predicted run, then waiting");
+        assert_eq!(
+            predicted.count(),
+            10,
+            "the longest predicted run, then waiting"
+        );
     }
 
     /// Delivers `n` frames at `fps` with a little deterministic jitter; returns what the
@@ -1236,7 +1261,8 @@ mod tests {
                 if k == frames {
                     break;
                 }
-                p.packetize_into(&picture, (k * 3000) as u32, &mut batch).unwrap();
+                p.packetize_into(&picture, (k * 3000) as u32, &mut batch)
+                    .unwrap();
                 for bytes in batch.iter() {
                     jb.push(bytes, arrival).unwrap();
                 }
@@ -1338,7 +1364,10 @@ mod tests {
         assert!(jb.push(&forged(4094, 4092, 60_000, 1), t0).is_ok());
         assert_eq!(jb.geometry(), None, "4094x4096 is over the 1920x1088 cap");
         let summary = jb.refusals().summary().unwrap().to_string();
-        assert!(summary.contains("larger than the 1920x1088 limit"), "{summary}");
+        assert!(
+            summary.contains("larger than the 1920x1088 limit"),
+            "{summary}"
+        );
         for batch in packets(LineOrder::Progressive) {
             for bytes in batch.iter() {
                 jb.push(bytes, t0).unwrap();
@@ -1381,7 +1410,12 @@ mod tests {
         }
         sim.advance(at(16));
         assert_eq!(sim.jb.geometry(), Some(big));
-        let last = sim.seen.iter().rev().find(|s| s.kind == FrameKind::Real).unwrap();
+        let last = sim
+            .seen
+            .iter()
+            .rev()
+            .find(|s| s.kind == FrameKind::Real)
+            .unwrap();
         assert_eq!(last.frame, picture);
     }
 

@@ -83,8 +83,11 @@ impl SequenceStats {
         }
         if delta < MAX_DROPOUT {
             let wrapped = seq < self.max_seq;
-            let extended = if wrapped { self.cycles + (1 << 16) } else { self.cycles }
-                | u64::from(seq);
+            let extended = if wrapped {
+                self.cycles + (1 << 16)
+            } else {
+                self.cycles
+            } | u64::from(seq);
             return SeqVerdict::Valid {
                 extended,
                 sequential: delta == 1,

@@ -77,7 +77,11 @@ impl SkewEstimator {
         self.next = (self.next + 1) % WINDOW;
         let filling = self.len < WINDOW;
         self.len = (self.len + 1).min(WINDOW);
-        let min = self.window[..self.len].iter().copied().min().unwrap_or(delay);
+        let min = self.window[..self.len]
+            .iter()
+            .copied()
+            .min()
+            .unwrap_or(delay);
         self.skew = if filling {
             min
         } else {
@@ -89,7 +93,10 @@ impl SkewEstimator {
     /// arrival), once a frame has come.
     pub(crate) fn nominal(&self, rel: i64) -> Option<Instant> {
         let (at, base_rel) = self.base?;
-        Some(offset(at, ticks_to_ns(rel - base_rel).saturating_add(self.skew)))
+        Some(offset(
+            at,
+            ticks_to_ns(rel - base_rel).saturating_add(self.skew),
+        ))
     }
 }
 
@@ -130,7 +137,11 @@ mod tests {
         // Frame 0 is 80 ms late, then every frame 0-20 ms late: the nominal time is the
         // least-delayed arrival, within the jitter's floor.
         let worst = worst_error(1.0, 3000, |k| {
-            if k == 0 { 80.0 } else { ((k * 7919) % 21) as f64 }
+            if k == 0 {
+                80.0
+            } else {
+                ((k * 7919) % 21) as f64
+            }
         });
         assert!(worst < 1.0, "off by {worst} ms");
     }
