@@ -1,6 +1,6 @@
 //! Fuzzes the RTP / RFC 4175 parser and the jitter buffer behind it with untrusted
 //! datagrams: any input must be accepted or counted as dropped, never a panic.
-//! Each crash found becomes a regression test in `src/teleop/jitter.rs`.
+//! Each crash found becomes a regression test in `src/teleop/jitter/mod.rs`.
 #![no_main]
 
 use std::time::Instant;

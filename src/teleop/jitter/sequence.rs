@@ -189,7 +189,8 @@ impl SequenceStats {
     }
 
     fn lost_in_run(&self) -> u64 {
-        let expected = self.extended_max() + 1 - self.base_seq;
+        // Saturating: a restart at number 0 puts the jump's packet (65535) at the base.
+        let expected = (self.extended_max() + 1).saturating_sub(self.base_seq);
         expected.saturating_sub(self.received)
     }
 
@@ -276,5 +277,17 @@ mod tests {
         // Nothing is lost in either run: 0..10, then 20_000..=20_002.
         assert_eq!(s.lost(), 0);
         assert_eq!(feed(&mut s, 20_000), SeqVerdict::Duplicate);
+    }
+
+    proptest::proptest! {
+        /// Any order of any numbers: no panic, and never more lost than the numbers span.
+        #[test]
+        fn arbitrary_numbers_never_panic(seqs in proptest::collection::vec(proptest::num::u16::ANY, 0..300)) {
+            let mut s = SequenceStats::default();
+            for seq in seqs {
+                feed(&mut s, seq);
+            }
+            proptest::prop_assert!(s.lost() <= 300 * 65_536);
+        }
     }
 }
