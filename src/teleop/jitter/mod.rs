@@ -1177,7 +1177,10 @@ mod tests {
         );
         assert_eq!(after[0].at, at(110), "shown at its last packet");
         assert_eq!(after[0].arrived, Some(at(110)));
-        assert!(after[..20].iter().all(|s| s.at <= s.due), "before the deadlines");
+        assert!(
+            after[..20].iter().all(|s| s.at <= s.due),
+            "before the deadlines"
+        );
         assert_eq!(after[0].position, 110);
         assert_eq!(after[0].frame, frame(110));
         let gap = sim.seen.iter().filter(|s| s.at < at(110));

@@ -4,8 +4,13 @@
 
 /// A jump larger than this (forward) is not believed at once (RFC 3550 A.1).
 const MAX_DROPOUT: u32 = 3000;
-/// A packet at most this far behind the highest one is a reordered one (RFC 3550 A.1).
-const MAX_MISORDER: u32 = 100;
+/// A packet at most this far behind the highest one is a reordered one. RFC 3550 A.1 says
+/// 100; a video frame is a burst of a hundred packets or more, which a jittery link
+/// reorders by more than that (and a larger value only delays believing a backward jump).
+const MAX_MISORDER: u32 = 1000;
+/// The extended numbers start one cycle up, so that a packet sent before the first one
+/// received (reordered) still has one.
+const FIRST_CYCLE: u64 = 1 << 16;
 /// Sequence numbers behind the highest one remembered for duplicate detection.
 const WINDOW: u64 = 1024;
 const WORDS: usize = (WINDOW / 64) as usize;
@@ -61,8 +66,8 @@ impl SequenceStats {
         }
         self.started = true;
         self.max_seq = seq;
-        self.cycles = 0;
-        self.base_seq = u64::from(seq);
+        self.cycles = FIRST_CYCLE;
+        self.base_seq = FIRST_CYCLE | u64::from(seq);
         self.bad_seq = None;
         self.received = 0;
         self.seen = [0; WORDS];
@@ -72,7 +77,7 @@ impl SequenceStats {
     pub(crate) fn classify(&self, seq: u16) -> SeqVerdict {
         if !self.started {
             return SeqVerdict::Valid {
-                extended: u64::from(seq),
+                extended: FIRST_CYCLE | u64::from(seq),
                 sequential: true,
             };
         }
@@ -97,7 +102,7 @@ impl SequenceStats {
             return if self.bad_seq == Some(seq) {
                 // Two in a row after the jump: the source restarted its numbering.
                 SeqVerdict::Valid {
-                    extended: u64::from(seq),
+                    extended: FIRST_CYCLE | u64::from(seq),
                     sequential: true,
                 }
             } else {
@@ -182,6 +187,9 @@ impl SequenceStats {
                     self.set_bit(0);
                 } else {
                     self.set_bit(max - extended);
+                    // Sent before the first one received: the run starts there (A.1 takes
+                    // the first packet received as the base).
+                    self.base_seq = self.base_seq.min(extended);
                 }
                 self.received += 1;
             }
@@ -225,7 +233,7 @@ mod tests {
             assert_eq!(
                 v,
                 SeqVerdict::Valid {
-                    extended: u64::from(0xff80 + k),
+                    extended: FIRST_CYCLE + u64::from(0xff80 + k),
                     sequential: true
                 }
             );
@@ -240,13 +248,13 @@ mod tests {
             feed(&mut s, seq);
         }
         assert_eq!(s.lost(), 2);
-        assert!(matches!(
+        assert_eq!(
             feed(&mut s, 12),
             SeqVerdict::Valid {
-                extended: 12,
+                extended: FIRST_CYCLE | 12,
                 sequential: false
             }
-        ));
+        );
         assert_eq!(s.lost(), 1);
         assert_eq!(feed(&mut s, 12), SeqVerdict::Duplicate);
         assert_eq!(feed(&mut s, 15), SeqVerdict::Duplicate);
@@ -267,16 +275,32 @@ mod tests {
                 ..
             }
         ));
-        assert!(matches!(
+        assert_eq!(
             feed(&mut s, 20_002),
             SeqVerdict::Valid {
-                extended: 20_002,
+                extended: FIRST_CYCLE | 20_002,
                 sequential: true
             }
-        ));
+        );
         // Nothing is lost in either run: 0..10, then 20_000..=20_002.
         assert_eq!(s.lost(), 0);
         assert_eq!(feed(&mut s, 20_000), SeqVerdict::Duplicate);
+    }
+
+    #[test]
+    fn a_video_burst_reordered_by_a_jittery_link_loses_nothing() {
+        // A frame of 300 packets from 65_400 (across the wrap) arrives in blocks of 50
+        // taken from the end first: reordered by up to 250, nothing lost.
+        let mut s = SequenceStats::default();
+        for block in (0..6u16).rev() {
+            for i in 0..50u16 {
+                let v = feed(&mut s, 65_400u16.wrapping_add(block * 50 + i));
+                assert!(matches!(v, SeqVerdict::Valid { .. }), "{v:?}");
+            }
+        }
+        assert_eq!((s.lost(), s.duplicates()), (0, 0));
+        feed(&mut s, 65_400u16.wrapping_add(305)); // 300..=304 lost
+        assert_eq!(s.lost(), 5);
     }
 
     proptest::proptest! {
