@@ -330,6 +330,8 @@ fn a_lossy_relay_is_concealed_and_counted_and_beats_a_plain_decoder_by_2_db() {
         "{view} {relay}"
     );
     assert!(view["lines_concealed"].as_u64().unwrap() > 0, "{view}");
+    // RFC 3550 A.3 from the sequence numbers: what the relay dropped.
+    assert_eq!(view["packets"]["lost"], relay["lost"], "{view} {relay}");
     for key in ["on_time", "frames_predicted", "ssim_mean", "latency_ms"] {
         assert!(view.get(key).is_some(), "{key} missing from {view}");
     }
