@@ -7,6 +7,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+mod hri;
+mod jitter;
 mod robot;
 
 struct Counting;
@@ -44,8 +46,6 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
 }
-
-mod hri;
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
