@@ -10,9 +10,10 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
 use wavegate::predict::{Method, Predictor};
+use wavegate::teleop::sender::{DEFAULT_PACE, session_description};
 use wavegate::teleop::{
     ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
-    ReceiverOptions, Relay, RelayOptions, SenderOptions, ViewStats, bind_udp, send,
+    ReceiverOptions, Relay, RelayOptions, Sampling, SenderOptions, ViewStats, bind_udp, send,
 };
 
 /// The three ends of the link.
@@ -30,20 +31,39 @@ pub enum Command {
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Frames are the PNG and PGM files of --dir in name order, all one \
-    size with even width and height. They travel as YCbCr-4:2:0 8-bit with neutral chroma, \
-    scan lines packed into packets of at most 1400 bytes, 90 kHz timestamps, marker bit on \
-    the last packet of a frame, payload type 96: GStreamer receives them with \
+    size with an even width (and an even height for 4:2:0). They travel as YCbCr-4:2:0 \
+    (default) or YCbCr-4:2:2 (--sampling) 8-bit with neutral chroma, scan lines packed into \
+    packets of at most 1400 bytes, 90 kHz timestamps, marker bit on the last packet of a \
+    frame, payload type 96, the packets of a frame spread over --pace of the frame period. \
+    --sdp writes the session description (RFC 4566 with RFC 4175's fmtp line) before the \
+    first packet; with --count 0 it only writes it. ffmpeg opens it with \
+    -protocol_whitelist file,udp,rtp -i FILE, GStreamer with filesrc ! sdpdemux, and \
+    `wavegate teleop view --sdp FILE`. GStreamer also receives the stream with \
     udpsrc caps=\"application/x-rtp,media=video,clock-rate=90000,encoding-name=RAW,\
     sampling=YCbCr-4:2:0,depth=(string)8,width=(string)W,height=(string)H,payload=96\" ! \
-    rtpvrawdepay."
+    rtpvrawdepay.\n\n\
+    4:2:0 is the default because a receiver without a session description cannot tell the \
+    sampling from the packets and ours assume 4:2:0, and it is a quarter fewer bytes; choose \
+    4:2:2 for ffmpeg and most RFC 4175 equipment (and for odd heights), with --sdp to tell \
+    the receiver."
 )]
 pub struct SendArgs {
     /// Directory of frames (PNG or PGM, name order).
     #[arg(long, value_name = "FRAMES")]
     pub dir: PathBuf,
-    /// Destination, for example 127.0.0.1:5004.
-    #[arg(long, value_name = "ADDR:PORT")]
+    /// Destination HOST:PORT, for example 127.0.0.1:5004 or robot.local:5004.
+    #[arg(long, value_name = "HOST:PORT", value_parser = parse_address)]
     pub to: SocketAddr,
+    /// Chroma sampling on the wire: 4:2:0 or 4:2:2 (RFC 4175 YCbCr-4:2:0 / YCbCr-4:2:2).
+    #[arg(long, value_name = "S", default_value = "4:2:0", value_parser = parse_sampling)]
+    pub sampling: Sampling,
+    /// Spread the packets of a frame evenly over this share of the frame period (0: back to
+    /// back, which overflows a default receive buffer).
+    #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_PACE)]
+    pub pace: f64,
+    /// Write the stream's session description (SDP) to this file before sending.
+    #[arg(long, value_name = "FILE")]
+    pub sdp: Option<PathBuf>,
     /// Frames per second (pace and timestamp step).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
@@ -69,11 +89,11 @@ pub struct SendArgs {
     runs until interrupted, or until --idle ms pass without a packet."
 )]
 pub struct RelayArgs {
-    /// Address to listen on.
-    #[arg(long, value_name = "ADDR:PORT")]
+    /// Address to listen on (HOST:PORT).
+    #[arg(long, value_name = "HOST:PORT", value_parser = parse_address)]
     pub listen: SocketAddr,
-    /// Address to forward to.
-    #[arg(long, value_name = "ADDR:PORT")]
+    /// Address to forward to (HOST:PORT).
+    #[arg(long, value_name = "HOST:PORT", value_parser = parse_address)]
     pub to: SocketAddr,
     /// Long-run packet loss, as a fraction (0.1) or a percentage (10%).
     #[arg(long, value_name = "P", value_parser = parse_loss)]
@@ -186,6 +206,11 @@ pub struct ViewArgs {
     /// Frame size, WIDTHxHEIGHT (default: learned from the stream).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<Geometry>,
+    /// Session description (SDP) of the stream, as `teleop send --sdp` or ffmpeg write it:
+    /// the frame size, the sampling (YCbCr-4:2:0 or 4:2:2) and the payload type come from
+    /// it (--listen still says where to listen).
+    #[arg(long, value_name = "FILE", conflicts_with = "size")]
+    pub sdp: Option<PathBuf>,
 }
 
 fn parse_loss(text: &str) -> Result<f64, String> {
@@ -203,6 +228,14 @@ fn parse_loss(text: &str) -> Result<f64, String> {
         ));
     }
     Ok(value)
+}
+
+fn parse_address(text: &str) -> Result<SocketAddr, String> {
+    wavegate::teleop::resolve_address(text).map_err(|e| e.to_string())
+}
+
+fn parse_sampling(text: &str) -> Result<Sampling, String> {
+    text.parse().map_err(|e: wavegate::Error| e.to_string())
 }
 
 fn parse_size(text: &str) -> Result<Geometry, String> {
@@ -260,8 +293,15 @@ fn run_send(args: SendArgs, json: bool) -> anyhow::Result<ExitCode> {
             LineOrder::Progressive
         },
         mtu: args.mtu,
+        sampling: args.sampling,
+        pace: args.pace,
         ..SenderOptions::new(args.count.unwrap_or(frames.len()))
     };
+    if let Some(path) = &args.sdp {
+        let sdp = session_description(args.to, &frames, &options)?;
+        std::fs::write(path, sdp.to_text())
+            .with_context(|| format!("--sdp {}: cannot write the description", path.display()))?;
+    }
     let summary = send(&socket, args.to, &frames, &options)?;
     let text = format!(
         "sent {} frames in {} packets ({} bytes) to {} in {:.2} s; {} frames started late",
@@ -312,10 +352,17 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
             args.deadline
         );
     }
+    let sdp = match &args.sdp {
+        Some(path) => Some(
+            wavegate::teleop::sdp::read(path).context("--sdp")?,
+        ),
+        None => None,
+    };
     let options = ReceiverOptions {
         jitter: JitterOptions {
             deadline: Duration::from_millis(args.deadline),
-            geometry: args.size,
+            geometry: sdp.map(|s| s.geometry).or(args.size),
+            payload_type: sdp.map_or(JitterOptions::default().payload_type, |s| s.payload_type),
             conceal: ConcealOptions {
                 fill: match args.fill {
                     FillArg::Best => Fill::Best,

@@ -1,9 +1,10 @@
 //! The teleoperation video link: RTP (RFC 3550) with the uncompressed-video payload
-//! (RFC 4175, `YCbCr-4:2:0` 8-bit, neutral chroma) over UDP, so that standard tools such
-//! as GStreamer's `rtpvrawpay` / `rtpvrawdepay` interoperate.
+//! (RFC 4175, `YCbCr-4:2:0` or `YCbCr-4:2:2` 8-bit, neutral chroma) over UDP, so that
+//! standard tools such as GStreamer's `rtpvrawpay` / `rtpvrawdepay` and ffmpeg interoperate.
 //!
 //! - [`rtp`] and [`rfc4175`]: packets, written and parsed from untrusted bytes;
-//! - [`sender`]: paces frames in real time;
+//! - [`sdp`]: the session description (RFC 4566) naming the size, sampling and payload type;
+//! - [`sender`]: paces frames in real time, spreading each frame's packets;
 //! - [`relay`]: a lossy network (seeded Gilbert–Elliott loss, delay, jitter);
 //! - [`jitter`] and [`conceal`]: the jitter buffer and the concealing viewer;
 //! - [`receiver`]: the socket-side receiver yielding one shown frame per deadline, marked
@@ -23,6 +24,7 @@ pub mod receiver;
 pub mod relay;
 pub mod rfc4175;
 pub mod rtp;
+pub mod sdp;
 pub mod sender;
 pub mod view;
 
@@ -31,7 +33,8 @@ pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
 pub use jitter::{FrameKind, JitterBuffer, JitterOptions, PacketCounts, ShownFrame};
 pub use receiver::{Receiver, ReceiverOptions, Shown};
 pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};
-pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions};
+pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions, Sampling};
+pub use sdp::{SdpError, SessionDescription};
 pub use sender::{SendSummary, SenderOptions, send};
 pub use view::{ViewStats, ViewSummary};
 
@@ -68,6 +71,29 @@ fn enlarge_receive_buffer(socket: &UdpSocket) {
 
 #[cfg(not(unix))]
 fn enlarge_receive_buffer(_socket: &UdpSocket) {}
+
+/// Resolves `HOST:PORT` (a name, an IPv4 address, or `[IPv6]:port`) to one address,
+/// IPv4 first when the name has both (most receivers listen on IPv4). A name that does not
+/// resolve, or has no address, is an [`Error::Socket`] naming it.
+pub fn resolve_address(text: &str) -> Result<SocketAddr> {
+    use std::net::ToSocketAddrs;
+    let socket_error = |cause| Error::Socket {
+        address: text.to_string(),
+        cause,
+    };
+    let addresses: Vec<SocketAddr> = text.to_socket_addrs().map_err(socket_error)?.collect();
+    addresses
+        .iter()
+        .find(|a| a.is_ipv4())
+        .or(addresses.first())
+        .copied()
+        .ok_or_else(|| {
+            socket_error(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "the host has no address (expected HOST:PORT)",
+            ))
+        })
+}
 
 /// Sends one datagram; a refused destination (nobody listening yet, or any more: the ICMP
 /// of an earlier datagram) is not an error for a UDP stream, and is reported as `false`.

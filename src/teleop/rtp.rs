@@ -57,7 +57,24 @@ pub enum PacketError {
     /// A line header's length is not a whole number of pixel groups, or runs past the packet.
     #[error("line segment of {0} bytes does not fit the packet or the pixel group")]
     Length(usize),
-    /// A line number or offset outside the frame (or odd where 4:2:0 needs even).
+    /// A segment that cannot be of the stream's sampling: a length that is not whole pixel
+    /// groups, or an odd line number in 4:2:0 (which numbers line pairs). The stream is
+    /// most likely of another sampling than the receiver was told (GStreamer's `UYVY` is
+    /// `YCbCr-4:2:2`, `RGB` has 3-byte groups); its session description names it.
+    #[error(
+        "line {line}, {length} bytes: not a {sampling} segment (that sampling has          {pgroup}-byte pixel groups{odd}); the stream is of another sampling          (YCbCr-4:2:2 is GStreamer's UYVY, RGB has 3-byte groups): give its SDP file          (--sdp) or its sampling",
+        pgroup = pgroup_bytes(.sampling),
+        odd = even_lines_note(.sampling)
+    )]
+    Sampling {
+        /// The sampling the receiver expects.
+        sampling: crate::teleop::rfc4175::Sampling,
+        /// Line number from the header.
+        line: u16,
+        /// Segment length from the header, in bytes.
+        length: usize,
+    },
+    /// A line number or offset outside the frame, an odd offset, or a second field.
     #[error("line {line} offset {offset} is outside the {width}x{height} frame")]
     Line {
         /// Line number from the header.
@@ -78,6 +95,20 @@ pub enum PacketError {
     /// More line headers than a packet this size can hold.
     #[error("more than {0} line headers in one packet")]
     TooManyLines(usize),
+}
+
+/// Bytes of a pixel group of `sampling` (for [`PacketError::Sampling`]'s message).
+fn pgroup_bytes(sampling: &crate::teleop::rfc4175::Sampling) -> usize {
+    sampling.pgroup_bytes()
+}
+
+/// ` and even line numbers` for a sampling whose line headers name line pairs.
+fn even_lines_note(sampling: &crate::teleop::rfc4175::Sampling) -> &'static str {
+    if sampling.rows_per_line() == 2 {
+        " and even line numbers"
+    } else {
+        ""
+    }
 }
 
 /// The fields of an RTP header that the link uses.
