@@ -15,4 +15,5 @@ mod scenes;
 mod shared;
 mod subspace;
 mod teleop;
+mod teleop_wire;
 mod wavelet;

@@ -16,7 +16,7 @@ use wavegate::Plane;
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::teleop::{Geometry, Packetizer, PacketizerOptions};
 
-const BIN: &str = env!("CARGO_BIN_EXE_wavegate");
+pub(crate) const BIN: &str = env!("CARGO_BIN_EXE_wavegate");
 const W: usize = 64;
 const H: usize = 48;
 const FRAMES: usize = 6;
@@ -26,13 +26,13 @@ fn frame(k: usize) -> Plane<u8> {
 }
 
 /// A free UDP port on 127.0.0.1 (bound, read, released).
-fn free_port() -> u16 {
+pub(crate) fn free_port() -> u16 {
     let socket = UdpSocket::bind("127.0.0.1:0").expect("bind a free port");
     socket.local_addr().expect("local address").port()
 }
 
 /// Waits until some process has bound `port` (our own bind then fails), at most 20 s.
-fn wait_bound(port: u16, child: &mut Child) {
+pub(crate) fn wait_bound(port: u16, child: &mut Child) {
     let start = Instant::now();
     while UdpSocket::bind(("127.0.0.1", port)).is_ok() {
         if let Ok(Some(status)) = child.try_wait() {
@@ -47,7 +47,7 @@ fn wait_bound(port: u16, child: &mut Child) {
 }
 
 /// Waits for `child` at most `limit`, killing it past that.
-fn wait_bounded(mut child: Child, limit: Duration) -> Output {
+pub(crate) fn wait_bounded(mut child: Child, limit: Duration) -> Output {
     let start = Instant::now();
     loop {
         if let Ok(Some(_)) = child.try_wait() {
@@ -65,7 +65,7 @@ fn wait_bounded(mut child: Child, limit: Duration) -> Output {
     }
 }
 
-fn gst_launch() -> Command {
+pub(crate) fn gst_launch() -> Command {
     let found = Command::new("gst-launch-1.0")
         .arg("--version")
         .output()
@@ -90,7 +90,7 @@ fn i420(frames: &[Plane<u8>]) -> Vec<u8> {
     bytes
 }
 
-fn write_frames(dir: &Path, frames: &[Plane<u8>]) {
+pub(crate) fn write_frames(dir: &Path, frames: &[Plane<u8>]) {
     for (k, f) in frames.iter().enumerate() {
         write_png_grey(dir.join(format!("f{k:03}.png")), f).unwrap();
     }
