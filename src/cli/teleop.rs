@@ -10,10 +10,10 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
 use wavegate::predict::{Method, Predictor};
-use wavegate::teleop::sender::{DEFAULT_PACE, session_description};
 use wavegate::teleop::{
-    ConcealOptions, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
+    ConcealOptions, DEFAULT_PACE, Fill, Geometry, JitterOptions, LineOrder, LossOptions, Receiver,
     ReceiverOptions, Relay, RelayOptions, Sampling, SenderOptions, ViewStats, bind_udp, send,
+    session_description,
 };
 
 /// The three ends of the link.
@@ -353,9 +353,7 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
         );
     }
     let sdp = match &args.sdp {
-        Some(path) => Some(
-            wavegate::teleop::sdp::read(path).context("--sdp")?,
-        ),
+        Some(path) => Some(wavegate::teleop::sdp::read(path).context("--sdp")?),
         None => None,
     };
     let options = ReceiverOptions {

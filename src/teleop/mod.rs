@@ -35,7 +35,7 @@ pub use receiver::{Receiver, ReceiverOptions, Shown};
 pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};
 pub use rfc4175::{Geometry, LineOrder, Packetizer, PacketizerOptions, Sampling};
 pub use sdp::{SdpError, SessionDescription};
-pub use sender::{SendSummary, SenderOptions, send};
+pub use sender::{DEFAULT_PACE, SendSummary, SenderOptions, send, session_description};
 pub use view::{ViewStats, ViewSummary};
 
 /// Socket receive buffer asked for: a few CIF frames, so bursts are not lost in the kernel.

@@ -141,7 +141,8 @@ impl Geometry {
     /// [`MAX_SIDE`].
     pub fn with_sampling(width: usize, height: usize, sampling: Sampling) -> Result<Self> {
         let rows = sampling.rows_per_line();
-        let ok = |side: usize, step: usize| side > 0 && side % step == 0 && side <= MAX_SIDE;
+        let ok =
+            |side: usize, step: usize| side > 0 && side.is_multiple_of(step) && side <= MAX_SIDE;
         if !ok(width, XINC) || !ok(height, rows) {
             return Err(Error::Parameter {
                 name: "frame size",
@@ -294,8 +295,7 @@ impl Packetizer {
     /// one pixel group.
     pub fn new(geometry: Geometry, options: PacketizerOptions) -> Result<Self> {
         let pgroup = geometry.sampling.pgroup_bytes();
-        if options.mtu < RTP_HEADER_LEN + ESN_LEN + LINE_HEADER + pgroup + 1
-            || options.mtu > 65_507
+        if options.mtu < RTP_HEADER_LEN + ESN_LEN + LINE_HEADER + pgroup + 1 || options.mtu > 65_507
         {
             return Err(Error::Parameter {
                 name: "mtu",
@@ -457,7 +457,17 @@ impl Packetizer {
 
 /// One line segment of a parsed payload, checked against the geometry it was parsed for.
 /// Only [`parse_payload_into`] makes one (its fields are the crate's), so a segment always
-/// lies inside its payload and its frame.
+/// lies inside its payload and its frame. A segment cannot be built by hand (it used to
+/// be, and writing one that lay outside the frame panicked):
+///
+/// ```compile_fail
+/// let forged = wavegate::teleop::rfc4175::Segment { line: 4094, offset: 0, pixels: 2, data_start: 0 };
+/// ```
+/// and writing segments into frames is the jitter buffer's own business:
+///
+/// ```compile_fail
+/// use wavegate::teleop::rfc4175::write_segment;
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Segment {
     /// First luma line (even in 4:2:0, where it names a line pair).
@@ -555,7 +565,7 @@ pub fn parse_payload_into(
             return Err(PacketError::Length(length));
         }
         let (l, o) = (usize::from(line), usize::from(offset));
-        if length % pgroup != 0 || (field_line & 0x8000 == 0 && l % rows != 0) {
+        if !length.is_multiple_of(pgroup) || (field_line & 0x8000 == 0 && !l.is_multiple_of(rows)) {
             return Err(PacketError::Sampling {
                 sampling,
                 line,
@@ -565,7 +575,7 @@ pub fn parse_payload_into(
         let pixels = length / pgroup * XINC;
         if field_line & 0x8000 != 0
             || l + rows > geometry.height
-            || o % XINC != 0
+            || !o.is_multiple_of(XINC)
             || o + pixels > geometry.width
         {
             return Err(PacketError::Line {
@@ -725,8 +735,7 @@ mod tests {
             for bytes in batch.iter() {
                 let pk = parse(bytes).unwrap();
                 parse_payload_into(pk.payload, geometry, &mut payload).unwrap();
-                let parities: Vec<_> =
-                    payload.segments.iter().map(|s| s.line / rows % 2).collect();
+                let parities: Vec<_> = payload.segments.iter().map(|s| s.line / rows % 2).collect();
                 assert!(parities.windows(2).all(|w| w[0] == w[1]), "{parities:?}");
             }
         }
@@ -746,7 +755,9 @@ mod tests {
         let headers = &pk.payload[2..2 + 18];
         assert_eq!(
             headers,
-            &[0, 64, 0, 0, 0x80, 0, 0, 64, 0, 1, 0x80, 0, 0, 64, 0, 2, 0, 0]
+            &[
+                0, 64, 0, 0, 0x80, 0, 0, 64, 0, 1, 0x80, 0, 0, 64, 0, 2, 0, 0
+            ]
         );
         let data = &pk.payload[20..];
         assert_eq!(data.len(), 3 * 64);
@@ -771,7 +782,10 @@ mod tests {
                 .iter()
                 .map(|b| parse_payload_into(parse(b).unwrap().payload, told, &mut payload))
                 .collect();
-            assert!(refused.iter().all(|r| r.is_err()), "{sent:?} read as {told:?}");
+            assert!(
+                refused.iter().all(|r| r.is_err()),
+                "{sent:?} read as {told:?}"
+            );
             if told == g420 {
                 let first = refused[0].unwrap_err();
                 assert_eq!(
@@ -783,7 +797,10 @@ mod tests {
                     }
                 );
                 let text = first.to_string();
-                assert!(text.contains("YCbCr-4:2:0") && text.contains("UYVY"), "{text}");
+                assert!(
+                    text.contains("YCbCr-4:2:0") && text.contains("UYVY"),
+                    "{text}"
+                );
             }
         }
     }
@@ -796,12 +813,21 @@ mod tests {
         }
         assert_eq!("4:2:2".parse::<Sampling>().unwrap(), Sampling::Ycbcr422);
         assert_eq!(" 4:2:0".parse::<Sampling>().unwrap(), Sampling::Ycbcr420);
-        assert!("RGB".parse::<Sampling>().unwrap_err().to_string().contains("RGB"));
+        assert!(
+            "RGB"
+                .parse::<Sampling>()
+                .unwrap_err()
+                .to_string()
+                .contains("RGB")
+        );
         assert_eq!(Sampling::from_sdp_name("ycbcr-4:2:2"), None);
         let yale = Geometry::new(320, 243).unwrap_err().to_string();
         assert!(yale.contains("320x243") && yale.contains("4:2:2"), "{yale}");
         let g = Geometry::with_sampling(320, 243, Sampling::Ycbcr422).unwrap();
-        assert_eq!((g.raw_len(), g.sampling()), (320 * 243 * 2, Sampling::Ycbcr422));
+        assert_eq!(
+            (g.raw_len(), g.sampling()),
+            (320 * 243 * 2, Sampling::Ycbcr422)
+        );
         assert!(Geometry::with_sampling(321, 243, Sampling::Ycbcr422).is_err());
         assert!(Geometry::with_sampling(2, 0, Sampling::Ycbcr422).is_err());
     }

@@ -84,7 +84,9 @@ pub enum SdpError {
     #[error("no c= line for the video: expected c=IN IP4 <address> (or IP6)")]
     NoConnection,
     /// The raw payload type has no `fmtp` line, or it lacks a required parameter.
-    #[error("a=fmtp:{payload_type} has no {name}: RFC 4175 needs sampling, width, height and depth")]
+    #[error(
+        "a=fmtp:{payload_type} has no {name}: RFC 4175 needs sampling, width, height and depth"
+    )]
     MissingParameter {
         /// The payload type.
         payload_type: u8,
@@ -333,8 +335,8 @@ pub fn parse(text: &str) -> Result<SessionDescription, SdpError> {
                 }
             }
             "m" => {
-                let m = media(value)
-                    .ok_or_else(|| bad("m=video <port> RTP/AVP <payload type> ..."))?;
+                let m =
+                    media(value).ok_or_else(|| bad("m=video <port> RTP/AVP <payload type> ..."))?;
                 sections.push(Media { line: number, ..m });
             }
             "a" => {
@@ -348,8 +350,7 @@ pub fn parse(text: &str) -> Result<SessionDescription, SdpError> {
                             .ok_or_else(|| bad("a=rtpmap:<pt> <encoding>/<clock rate>"))?,
                     ),
                     "fmtp" => m.fmtps.push(
-                        payload_attribute(rest)
-                            .ok_or_else(|| bad("a=fmtp:<pt> <parameters>"))?,
+                        payload_attribute(rest).ok_or_else(|| bad("a=fmtp:<pt> <parameters>"))?,
                     ),
                     "framerate" => {
                         m.frame_rate = Some(
@@ -428,11 +429,10 @@ fn raw_parameters(pt: u8, fmtp: &str) -> Result<(Geometry, Option<f64>), SdpErro
         };
         match name.as_str() {
             "sampling" => {
-                sampling = Some(Sampling::from_sdp_name(value).ok_or_else(|| {
-                    SdpError::Sampling {
-                        got: quote(value),
-                    }
-                })?);
+                sampling = Some(
+                    Sampling::from_sdp_name(value)
+                        .ok_or_else(|| SdpError::Sampling { got: quote(value) })?,
+                );
             }
             "width" => width = Some(size("width")?),
             "height" => height = Some(size("height")?),
@@ -471,8 +471,7 @@ fn raw_parameters(pt: u8, fmtp: &str) -> Result<(Geometry, Option<f64>), SdpErro
     let width = width.ok_or_else(|| missing("width"))?;
     let height = height.ok_or_else(|| missing("height"))?;
     depth.ok_or_else(|| missing("depth"))?;
-    let geometry =
-        Geometry::with_sampling(width, height, sampling).map_err(SdpError::Geometry)?;
+    let geometry = Geometry::with_sampling(width, height, sampling).map_err(SdpError::Geometry)?;
     Ok((geometry, rate))
 }
 
@@ -568,7 +567,10 @@ mod tests {
         let e = parse(&base.replace("c=IN IP4 10.0.0.2/127\n", "")).unwrap_err();
         assert!(matches!(e, SdpError::NoConnection), "{e}");
         let e = parse(&good.replace("c=IN IP4 10.0.0.2/127", "c=IN IP4 robot.local"));
-        assert!(matches!(e, Err(SdpError::BadLine { number: 7, .. })), "{e:?}");
+        assert!(
+            matches!(e, Err(SdpError::BadLine { number: 7, .. })),
+            "{e:?}"
+        );
         assert!(matches!(parse("v=1\n"), Err(SdpError::Version { .. })));
         assert!(matches!(parse(""), Err(SdpError::Version { .. })));
         assert!(matches!(

@@ -250,7 +250,10 @@ mod tests {
         // Yale's 320x243 frames: refused as 4:2:0 (naming the way out), sent as 4:2:2.
         let yale = [Plane::new(320, 243)];
         let e = send(&socket, to, &yale, &options).unwrap_err().to_string();
-        assert!(e.contains("320x243") && e.contains("--sampling 4:2:2"), "{e}");
+        assert!(
+            e.contains("320x243") && e.contains("--sampling 4:2:2"),
+            "{e}"
+        );
         let s422 = SenderOptions {
             sampling: Sampling::Ycbcr422,
             ..SenderOptions::new(1)
@@ -298,7 +301,11 @@ mod tests {
         // No more than a few packets arrive within any 1 ms.
         let most = at
             .iter()
-            .map(|&t| at.iter().filter(|&&u| u >= t && u - t < Duration::from_millis(1)).count())
+            .map(|&t| {
+                at.iter()
+                    .filter(|&&u| u >= t && u - t < Duration::from_millis(1))
+                    .count()
+            })
             .max()
             .unwrap();
         assert!(most <= 12, "{most} packets within 1 ms");

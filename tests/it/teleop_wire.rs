@@ -16,9 +16,7 @@ use std::time::{Duration, Instant};
 
 use wavegate::Plane;
 use wavegate::imageio::{Limits, read_grey};
-use wavegate::teleop::{
-    Geometry, Packetizer, PacketizerOptions, Sampling, SessionDescription,
-};
+use wavegate::teleop::{Geometry, Packetizer, PacketizerOptions, Sampling, SessionDescription};
 
 use super::teleop::{BIN, free_port, gst_launch, wait_bound, wait_bounded, write_frames};
 
@@ -97,7 +95,15 @@ fn gstreamer_to_view(sampling: Sampling) {
     std::fs::write(&sdp_path, sdp.to_text()).unwrap();
     let mut view = Command::new(BIN)
         .args(["teleop", "view", "--listen", &format!("127.0.0.1:{port}")])
-        .args(["--deadline", "200", "--idle", "5000", "--json", "--frames", "6"])
+        .args([
+            "--deadline",
+            "200",
+            "--idle",
+            "5000",
+            "--json",
+            "--frames",
+            "6",
+        ])
         .arg("--sdp")
         .arg(&sdp_path)
         .arg("--out")
@@ -112,12 +118,19 @@ fn gstreamer_to_view(sampling: Sampling) {
         .arg(format!("location={}", raw_path.display()))
         .args(["!", "rawvideoparse"])
         .arg(format!("format={}", gst_format(sampling)))
-        .args([format!("width={W}"), format!("height={H}"), "framerate=30/1".into()])
+        .args([
+            format!("width={W}"),
+            format!("height={H}"),
+            "framerate=30/1".into(),
+        ])
         .args(["!", "rtpvrawpay", "!", "udpsink", "host=127.0.0.1"])
         .arg(format!("port={port}"))
         .spawn()
         .expect("start gst-launch-1.0");
-    ok(&wait_bounded(gst, Duration::from_secs(30)), "gst-launch-1.0");
+    ok(
+        &wait_bounded(gst, Duration::from_secs(30)),
+        "gst-launch-1.0",
+    );
     let viewed = wait_bounded(view, Duration::from_secs(30));
     ok(&viewed, "teleop view");
     let summary: serde_json::Value = serde_json::from_slice(&viewed.stdout).unwrap();
@@ -127,7 +140,10 @@ fn gstreamer_to_view(sampling: Sampling) {
     assert_eq!(summary["packets"]["dropped"], 0, "{summary}");
     for (k, truth) in frames.iter().enumerate() {
         let shown = read_grey(out.join(format!("frame_{k:05}.png")), &Limits::default()).unwrap();
-        assert!(shown == *truth, "{sampling}: frame {k} differs from what GStreamer sent");
+        assert!(
+            shown == *truth,
+            "{sampling}: frame {k} differs from what GStreamer sent"
+        );
     }
 }
 
@@ -182,7 +198,10 @@ fn send_to_gstreamer(sampling: Sampling, height: usize) {
     ok(&sent, "teleop send");
     let summary: serde_json::Value = serde_json::from_slice(&sent.stdout).unwrap();
     assert_eq!(summary["packets"], packets);
-    ok(&wait_bounded(gst, Duration::from_secs(30)), "gst-launch-1.0");
+    ok(
+        &wait_bounded(gst, Duration::from_secs(30)),
+        "gst-launch-1.0",
+    );
     let bytes = std::fs::read(&received).unwrap();
     assert_eq!(bytes.len(), frames.len() * geometry.raw_len());
     assert!(
@@ -213,7 +232,10 @@ fn ffmpeg() -> PathBuf {
         return PathBuf::from(path);
     }
     let found = Command::new("python3")
-        .args(["-c", "import imageio_ffmpeg; print(imageio_ffmpeg.get_ffmpeg_exe())"])
+        .args([
+            "-c",
+            "import imageio_ffmpeg; print(imageio_ffmpeg.get_ffmpeg_exe())",
+        ])
         .output()
         .ok()
         .filter(|o| o.status.success())
@@ -281,7 +303,11 @@ fn ffmpeg_opens_the_sdp_of_send_and_every_422_frame_is_exact() {
         .expect("ffmpeg's first frame is none of the sent ones");
     assert!(first <= count - wanted, "ffmpeg started at frame {first}");
     for (i, g) in got.iter().enumerate() {
-        assert!(*g == frames[first + i], "ffmpeg's frame {i} (sent {}) differs", first + i);
+        assert!(
+            *g == frames[first + i],
+            "ffmpeg's frame {i} (sent {}) differs",
+            first + i
+        );
     }
 }
 
@@ -324,7 +350,14 @@ fn damaged_frames_at_default_udpsrc(pace: &str, count: usize) -> usize {
         .args(["teleop", "send", "--dir"])
         .arg(&dir)
         // A host name, as `obstacles --udp` takes (resolved to 127.0.0.1).
-        .args(["--to", &format!("localhost:{port}"), "--fps", "30", "--pace", pace])
+        .args([
+            "--to",
+            &format!("localhost:{port}"),
+            "--fps",
+            "30",
+            "--pace",
+            pace,
+        ])
         .output()
         .expect("run wavegate teleop send");
     ok(&sent, "teleop send");
@@ -346,7 +379,10 @@ fn damaged_frames_at_default_udpsrc(pace: &str, count: usize) -> usize {
         .chunks_exact(geometry.i420_len())
         .map(|f| &f[..w * h])
         .collect();
-    frames.iter().filter(|f| !rebuilt.contains(f.data())).count()
+    frames
+        .iter()
+        .filter(|f| !rebuilt.contains(f.data()))
+        .count()
 }
 
 #[test]
@@ -370,7 +406,12 @@ fn assert_refused(out: &Output, names: &[&str]) {
 
 fn view_with_sdp(sdp: &Path) -> Output {
     Command::new(BIN)
-        .args(["teleop", "view", "--listen", &format!("127.0.0.1:{}", free_port())])
+        .args([
+            "teleop",
+            "view",
+            "--listen",
+            &format!("127.0.0.1:{}", free_port()),
+        ])
         .args(["--deadline", "100", "--idle", "100", "--sdp"])
         .arg(sdp)
         .output()
@@ -390,7 +431,11 @@ fn view_refuses_sdps_of_streams_it_cannot_carry_by_name() {
     // What GStreamer's rtpvrawpay sends for format=RGB, and a 10-bit 4:2:2 stream.
     std::fs::write(&sdp, with("sampling=RGB; width=64; height=48; depth=8")).unwrap();
     assert_refused(&view_with_sdp(&sdp), &["--sdp", "RGB", "YCbCr-4:2:2"]);
-    std::fs::write(&sdp, with("sampling=YCbCr-4:2:2; width=64; height=48; depth=10")).unwrap();
+    std::fs::write(
+        &sdp,
+        with("sampling=YCbCr-4:2:2; width=64; height=48; depth=10"),
+    )
+    .unwrap();
     assert_refused(&view_with_sdp(&sdp), &["depth", "10"]);
     assert_refused(&view_with_sdp(&tmp.path().join("none.sdp")), &["none.sdp"]);
 }
