@@ -37,11 +37,12 @@ pub enum Command {
     frame, payload type 96, the packets of a frame spread over --pace of the frame period. \
     --sdp writes the session description (RFC 4566 with RFC 4175's fmtp line) before the \
     first packet; with --count 0 it only writes it. ffmpeg opens it with \
-    -protocol_whitelist file,udp,rtp -i FILE, GStreamer with filesrc ! sdpdemux, and \
-    `wavegate teleop view --sdp FILE`. GStreamer also receives the stream with \
+    -protocol_whitelist file,udp,rtp -i FILE (for --sampling 4:2:2), and so does \
+    `wavegate teleop view --sdp FILE`. GStreamer receives the stream with \
     udpsrc caps=\"application/x-rtp,media=video,clock-rate=90000,encoding-name=RAW,\
     sampling=YCbCr-4:2:0,depth=(string)8,width=(string)W,height=(string)H,payload=96\" ! \
-    rtpvrawdepay.\n\n\
+    rtpvrawdepay (sampling=YCbCr-4:2:2 for 4:2:2). A receiver's socket buffer matters \
+    less with the packets paced; GStreamer's default udpsrc takes CIF at 30 fps paced.\n\n\
     4:2:0 is the default because a receiver without a session description cannot tell the \
     sampling from the packets and ours assume 4:2:0, and it is a quarter fewer bytes; choose \
     4:2:2 for ffmpeg and most RFC 4175 equipment (and for odd heights), with --sdp to tell \

@@ -1,6 +1,6 @@
 //! Integration tests of the teleop wire format against independent peers: `YCbCr-4:2:2`
 //! and `YCbCr-4:2:0` both ways with GStreamer byte for byte, ffmpeg opening the session
-//! description `teleop send --sdp` writes, GStreamer's `udpsrc` with its default receive
+//! description `teleop send --sdp` writes (and our viewer opening ffmpeg's), GStreamer's `udpsrc` with its default receive
 //! buffer taking a paced CIF stream undamaged, and streams the link cannot carry refused by
 //! name.
 //!
@@ -308,6 +308,73 @@ fn ffmpeg_opens_the_sdp_of_send_and_every_422_frame_is_exact() {
             "ffmpeg's frame {i} (sent {}) differs",
             first + i
         );
+    }
+}
+
+#[test]
+fn view_reads_ffmpegs_own_sdp_and_422_stream_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames: Vec<_> = (0..6).map(|k| frame(k, W, H)).collect();
+    let input = tmp.path().join("in.uyvy");
+    std::fs::write(&input, raw(&frames, Sampling::Ycbcr422)).unwrap();
+    let port = free_port();
+    let ffmpeg = ffmpeg();
+    let sdp = tmp.path().join("ffmpeg.sdp");
+    let ffmpeg_send = || {
+        let out = Command::new(&ffmpeg)
+            .args(["-hide_banner", "-loglevel", "error", "-nostdin", "-re"])
+            .args([
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "uyvy422",
+                "-s",
+                &format!("{W}x{H}"),
+            ])
+            .args(["-r", "30", "-i"])
+            .arg(&input)
+            .args(["-c:v", "rawvideo", "-f", "rtp", "-sdp_file"])
+            .arg(&sdp)
+            .arg(format!("rtp://127.0.0.1:{port}"))
+            .output()
+            .unwrap_or_else(|e| panic!("run {}: {e}", ffmpeg.display()));
+        ok(&out, "ffmpeg -f rtp");
+    };
+    // ffmpeg writes its description as it starts sending: a first run (to nobody) writes
+    // it, so the viewer can open it before the second run.
+    ffmpeg_send();
+    let text = std::fs::read_to_string(&sdp).unwrap();
+    assert!(text.contains("sampling=YCbCr-4:2:2"), "{text}");
+    let out = tmp.path().join("shown");
+    let mut view = Command::new(BIN)
+        .args(["teleop", "view", "--listen", &format!("127.0.0.1:{port}")])
+        .args([
+            "--deadline",
+            "200",
+            "--idle",
+            "5000",
+            "--json",
+            "--frames",
+            "6",
+        ])
+        .arg("--sdp")
+        .arg(&sdp)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start wavegate teleop view");
+    wait_bound(port, &mut view);
+    ffmpeg_send();
+    let viewed = wait_bounded(view, Duration::from_secs(30));
+    ok(&viewed, "teleop view");
+    let summary: serde_json::Value = serde_json::from_slice(&viewed.stdout).unwrap();
+    assert_eq!(summary["frames"], 6, "{summary}");
+    assert_eq!(summary["packets"]["dropped"], 0, "{summary}");
+    for (k, truth) in frames.iter().enumerate() {
+        let shown = read_grey(out.join(format!("frame_{k:05}.png")), &Limits::default()).unwrap();
+        assert!(shown == *truth, "frame {k} differs from what ffmpeg sent");
     }
 }
 
