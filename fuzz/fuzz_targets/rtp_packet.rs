@@ -7,15 +7,19 @@ use std::time::Instant;
 
 use libfuzzer_sys::fuzz_target;
 use wavegate::predict::Repeat;
-use wavegate::teleop::rfc4175::{Geometry, Payload, parse_payload_into};
+use wavegate::teleop::rfc4175::{Geometry, Payload, Sampling, parse_payload_into};
 use wavegate::teleop::rtp::parse;
 use wavegate::teleop::{JitterBuffer, JitterOptions};
 
 fuzz_target!(|data: &[u8]| {
-    // The parsers on their own, against a fixed small geometry.
-    if let (Ok(packet), Ok(geometry)) = (parse(data), Geometry::new(64, 48)) {
+    // The parsers on their own, against a fixed small geometry of either sampling.
+    if let Ok(packet) = parse(data) {
         let mut payload = Payload::default();
-        let _ = parse_payload_into(packet.payload, geometry, &mut payload);
+        for sampling in Sampling::ALL {
+            if let Ok(geometry) = Geometry::with_sampling(64, 48, sampling) {
+                let _ = parse_payload_into(packet.payload, geometry, &mut payload);
+            }
+        }
     }
     // The whole receive path: the first bytes split the input into datagrams, with the
     // frame size learned from the stream (the probing path) or given.
