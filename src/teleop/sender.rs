@@ -111,11 +111,12 @@ fn validate(frames: &[Plane<u8>], options: &SenderOptions) -> Result<Geometry> {
         value: "0".into(),
         expected: "at least one frame to send",
     })?;
-    if !(options.fps.is_finite() && options.fps > 0.0 && options.fps <= 1000.0) {
+    // The lower bound keeps the period a Duration (a rate of 1e-300 would overflow it).
+    if !(options.fps.is_finite() && (1e-3..=1000.0).contains(&options.fps)) {
         return Err(Error::Parameter {
             name: "fps",
             value: options.fps.to_string(),
-            expected: "a rate above 0 and at most 1000 frames per second",
+            expected: "a rate from 0.001 to 1000 frames per second",
         });
     }
     if !(0.0..=1.0).contains(&options.pace) {
@@ -241,6 +242,11 @@ mod tests {
             ..options
         };
         assert!(send(&socket, to, &[Plane::new(4, 4)], &slow).is_err());
+        let glacial = SenderOptions {
+            fps: 1e-300,
+            ..options
+        };
+        assert!(send(&socket, to, &[Plane::new(4, 4)], &glacial).is_err());
         let over = SenderOptions {
             pace: 1.5,
             ..options
