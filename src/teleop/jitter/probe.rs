@@ -11,10 +11,11 @@ use crate::teleop::rtp::{PacketError, parse};
 /// Packets held before the frame size is known (bounded).
 pub(crate) const MAX_PROBE_PACKETS: usize = 4096;
 
-/// The first row below `segment`. This is the only sampling-dependent rule of the probe:
-/// a 4:2:0 segment covers a pair of luma lines.
+/// The first row below `segment`: a 4:2:0 segment covers a pair of luma lines, a 4:2:2 one
+/// a single line. (The sampling itself is not in the packets: it is the cap's, from the
+/// session description; without one, 4:2:0.)
 pub(crate) fn segment_bottom(segment: &Segment) -> usize {
-    segment.line + 2
+    segment.line + segment.sampling().rows_per_line()
 }
 
 /// What the packets of one frame say about the size.
