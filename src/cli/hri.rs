@@ -40,9 +40,9 @@ pub struct Args {
     /// Gallery directory (enrolled from whole frames).
     #[arg(long, value_name = "DIR")]
     pub gallery: PathBuf,
-    /// The robot in the image: a circle X,Y,R (or a point X,Y), in pixels.
-    #[arg(long, value_name = "X,Y,R")]
-    pub robot: String,
+    /// The robot in the image: --robot X,Y[,R] or --footprint X1,Y1,..., and --heading.
+    #[command(flatten)]
+    pub robot: super::footprint::FootprintArgs,
     /// Directory of frames (PNG or PGM, name order, one size).
     #[arg(
         long,
@@ -57,9 +57,20 @@ pub struct Args {
     /// Live source: playout delay in milliseconds.
     #[arg(long, value_name = "MS", default_value = "60")]
     pub deadline: u64,
-    /// Live source: stop after this many milliseconds without a packet.
+    /// Live source: stop after this many milliseconds without an accepted packet.
     #[arg(long, value_name = "MS", default_value = "2000")]
     pub idle: u64,
+    /// Live source: wait at most this many milliseconds for the first packet (default: as
+    /// long as it takes); exit 2 when nothing came.
+    #[arg(long, value_name = "MS")]
+    pub wait: Option<u64>,
+    /// Live source: the session description (`teleop send --sdp`, ffmpeg): frame size,
+    /// sampling and payload type.
+    #[arg(long, value_name = "FILE")]
+    pub sdp: Option<std::path::PathBuf>,
+    /// Live source: RTP payload type (without --sdp).
+    #[arg(long, value_name = "PT", default_value_t = 96, value_parser = clap::value_parser!(u8).range(0..=127))]
+    pub payload_type: u8,
     /// Stop after this many frames.
     #[arg(long, value_name = "N")]
     pub count: Option<u64>,
@@ -69,9 +80,10 @@ pub struct Args {
     /// Votes in the window an id needs to be the answer.
     #[arg(long, value_name = "N", default_value = "3")]
     pub votes: usize,
-    /// Frames per second: the force filter's time step, and the live link's frame rate.
-    #[arg(long, value_name = "FPS", default_value = "30")]
-    pub fps: f32,
+    /// Frames per second of --frames (their times); on the live link the sender's rate when
+    /// known (default: learned from the stream; frame times come from the RTP timestamps).
+    #[arg(long, value_name = "FPS")]
+    pub fps: Option<f32>,
     /// Write each frame annotated (face box and name, obstacle edges, force arrow) as
     /// DIR/hri_NNNNN.png.
     #[arg(short = 'o', long = "out", value_name = "DIR")]
@@ -86,10 +98,6 @@ pub struct Args {
     /// it to notice people further away, at a higher cost per frame.
     #[arg(long, value_name = "PX")]
     pub min_face: Option<u32>,
-}
-
-fn footprint(text: &str) -> anyhow::Result<Footprint> {
-    super::footprint::parse(Some(text), None)
 }
 
 /// The loop's state: the checkpoint until the first frame gives the size, then the loop.
@@ -166,14 +174,30 @@ fn link_name(out: &HriFrame) -> &'static str {
     }
 }
 
+/// Frame times from RTP timestamps: 90 kHz ticks since the first frame, unwrapped across
+/// the 32-bit wrap (each step is taken as the signed difference to the last timestamp).
+#[derive(Default)]
+struct RtpClock {
+    last: Option<u32>,
+    ticks: i64,
+}
+
+impl RtpClock {
+    fn time(&mut self, timestamp: u32) -> Duration {
+        if let Some(last) = self.last {
+            self.ticks += i64::from(timestamp.wrapping_sub(last) as i32);
+        }
+        self.last = Some(timestamp);
+        Duration::from_secs_f64(self.ticks.max(0) as f64 / 90_000.0)
+    }
+}
+
 /// The checks of the options that need no frame, gallery or socket.
 pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
-    let footprint = footprint(&args.robot)?;
-    if !(args.fps.is_finite() && args.fps > 0.0) {
-        bail!(
-            "--fps {}: expected a positive number of frames per second",
-            args.fps
-        );
+    let footprint = args.robot.footprint()?;
+    args.robot.heading()?;
+    if let Some(fps) = args.fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        bail!("--fps {fps}: expected a positive number of frames per second");
     }
     if args.window == 0 || args.votes == 0 || args.votes > args.window {
         bail!(
@@ -210,10 +234,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
+    let fps = args.fps.unwrap_or(30.0);
     let mut hri_options = HriOptions {
-        frame_interval: 1.0 / args.fps,
+        frame_interval: 1.0 / fps,
         ..HriOptions::default()
     };
+    hri_options.obstacles.robot.heading = args.robot.heading()?;
     hri_options.identity.window = args.window;
     hri_options.identity.min_votes = args.votes;
     let mut run = Run {
@@ -229,7 +255,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.frames {
         let frames = read_grey_sequence(dir, &Limits::default(), 1)?;
         for (k, frame) in frames.iter().enumerate() {
-            let info = FrameInfo::recorded(k as u64, f64::from(args.fps));
+            let info = FrameInfo::recorded(k as u64, f64::from(fps));
             if run.frames >= limit || !run.frame(frame, info)? {
                 break;
             }
@@ -241,35 +267,50 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 args.deadline
             );
         }
+        let sdp = match &args.sdp {
+            Some(path) => Some(wavegate::teleop::sdp::read(path).context("--sdp")?),
+            None => None,
+        };
         let predictor = WaveletPredictor::new(WaveletOptions::default())?;
         let options = ReceiverOptions {
             jitter: JitterOptions {
                 deadline: Duration::from_millis(args.deadline),
-                // The slots follow the sender's frame rate (90 kHz RTP clock).
-                frame_period: Some((90_000.0 / args.fps).round().max(1.0) as u32),
+                geometry: sdp.map(|s| s.geometry),
+                payload_type: sdp.map_or(args.payload_type, |s| s.payload_type),
+                // The slots follow the sender's frame rate (90 kHz RTP clock) when given.
+                frame_period: args.fps.map(|f| (90_000.0 / f).round().max(1.0) as u32),
                 history: predictor.history_len().max(1),
                 ..Default::default()
             },
             idle: Duration::from_millis(args.idle),
-            ..Default::default()
+            wait: args.wait.map(Duration::from_millis),
         };
         // The socket is read on a thread of its own, so a slow step never stalls it; the
         // loop takes the newest frame and the ones it had no time for are counted.
         let receiver = BackgroundReceiver::spawn(listen, options, predictor)?;
         let mut missed = 0;
+        let mut clock = RtpClock::default();
         while run.frames < limit {
             let Some(live) = receiver.next_frame()? else {
                 break;
             };
             missed += live.missed;
-            // TODO(merge): the frame's time from its RTP timestamp, once LiveFrame has it.
             let info = FrameInfo {
+                index: live.index,
                 kind: live.kind,
-                ..FrameInfo::recorded(live.index, f64::from(args.fps))
+                time: clock.time(live.timestamp),
             };
             if !run.frame(&live.frame, info)? {
                 break;
             }
+        }
+        if run.frames == 0 {
+            bail!(
+                "no frame came on {listen}{}",
+                receiver
+                    .refusal_summary()
+                    .map_or_else(String::new, |r| format!(": {r}"))
+            );
         }
         if missed > 0 {
             errln!(

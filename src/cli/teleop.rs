@@ -75,6 +75,9 @@ pub struct SendArgs {
     /// whose neighbours arrived.
     #[arg(long)]
     pub interleave: bool,
+    /// RTP payload type (dynamic types are 96 to 127; GStreamer's default is 96).
+    #[arg(long, value_name = "PT", default_value_t = 96, value_parser = clap::value_parser!(u8).range(0..=127))]
+    pub payload_type: u8,
     /// Largest RTP packet in bytes (header included).
     #[arg(long, default_value_t = 1400)]
     pub mtu: usize,
@@ -332,6 +335,7 @@ fn run_send(args: SendArgs, json: bool) -> anyhow::Result<ExitCode> {
         mtu: args.mtu,
         sampling: args.sampling,
         pace: args.pace,
+        payload_type: args.payload_type,
         ..SenderOptions::new(args.count.unwrap_or(frames.len()))
     };
     if let Some(path) = &args.sdp {

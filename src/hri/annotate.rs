@@ -13,7 +13,7 @@ use crate::hri::HriFrame;
 use crate::hri::link::LinkState;
 use crate::plane::Plane;
 use crate::robot::ObstacleStep;
-use crate::robot::{draw_footprint, draw_force_arrow};
+use crate::robot::{draw_footprint, draw_robot_force_arrow};
 use crate::teleop::FrameKind;
 
 const EDGE: Rgb<u8> = Rgb([230, 40, 40]);
@@ -96,7 +96,8 @@ pub fn annotate(
     }
     let max_force = step.options().force.max;
     let length = 0.25 * w.min(h) as f32;
-    draw_force_arrow(&mut img, centre, out.force, max_force, length);
+    // The force is in the robot's axes (its base frame with a heading): drawn in the picture's.
+    draw_robot_force_arrow(&mut img, step.robot(), out.force, max_force, length);
     draw_status(&mut img, out);
     img
 }

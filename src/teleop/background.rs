@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use crate::plane::Plane;
 use crate::predict::Predictor;
-use crate::teleop::jitter::{FrameKind, PacketCounts};
+use crate::teleop::jitter::{FrameKind, PacketCounts, RefusalSummary};
 use crate::teleop::receiver::{Receiver, ReceiverOptions};
 use crate::{Error, Result};
 
@@ -19,6 +19,9 @@ use crate::{Error, Result};
 pub struct LiveFrame {
     /// Slot number, 0 for the first frame shown.
     pub index: u64,
+    /// The frame's RTP timestamp (90 kHz): the sender's clock, so differences between frames
+    /// measure their time apart, slots a silent link skipped included.
+    pub timestamp: u32,
     /// Real, concealed or predicted.
     pub kind: FrameKind,
     /// True when it was ready no later than its deadline.
@@ -43,6 +46,8 @@ struct Mailbox {
     ended: Option<Result<()>>,
     /// The link's counters after the newest frame.
     counts: PacketCounts,
+    /// Why packets were refused, so far (the most frequent reason).
+    refused: Option<RefusalSummary>,
 }
 
 /// The mailbox and the signal that it changed.
@@ -106,6 +111,7 @@ impl BackgroundReceiver {
                     let shown = match receiver.next_frame() {
                         Ok(Some(s)) => LiveFrame {
                             index: s.shown.index,
+                            timestamp: s.shown.timestamp,
                             kind: s.shown.kind,
                             on_time: s.on_time,
                             step: s.shown.step,
@@ -120,10 +126,12 @@ impl BackgroundReceiver {
                         mailbox.missed += 1;
                     }
                     mailbox.counts = receiver.counts();
+                    mailbox.refused = receiver.refusal_summary();
                     to_consumer.1.notify_all();
                 };
                 let mut mailbox = lock(&to_consumer);
                 mailbox.counts = receiver.counts();
+                mailbox.refused = receiver.refusal_summary();
                 mailbox.ended = Some(ended);
                 to_consumer.1.notify_all();
             })
@@ -143,6 +151,12 @@ impl BackgroundReceiver {
     /// The link's counters so far.
     pub fn counts(&self) -> PacketCounts {
         lock(&self.shared).counts
+    }
+
+    /// Why packets were refused so far (the most frequent reason), if any were: after the
+    /// stream ended, what a receiver that showed nothing tells its user.
+    pub fn refusal_summary(&self) -> Option<RefusalSummary> {
+        lock(&self.shared).refused
     }
 
     /// Waits for the newest frame not yet taken; `None` once the stream has ended (no packet

@@ -473,3 +473,50 @@ fn live_frames_from_the_teleop_link_say_how_they_were_shown() {
         lines.len()
     );
 }
+
+/// Issue 15, item 14: a live loop that got nothing says so and exits 2 (it used to exit 0
+/// printing nothing), naming why packets were refused when some came.
+#[test]
+fn a_live_loop_that_received_nothing_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let g = gallery_of(tmp.path(), &["02", "05"]);
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free port")
+        .port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wavegate"));
+    cmd.env("WAVEGATE_KEY", KEY)
+        .args(["hri", "--robot", "80,440,20", "--gallery"])
+        .arg(&g)
+        .args(["--listen", &listen, "--wait", "300", "--idle", "300"])
+        .arg("--audit")
+        .arg(tmp.path().join("audit.log"));
+    let out = cmd.output().expect("the wavegate binary runs");
+    assert_one_line_error(&out, "no frame came", &[&listen]);
+    // Packets of another payload type: refused, and the reason is named.
+    let mut child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the wavegate binary runs");
+    wait_bound(port, &mut child);
+    let frames = walk_past(tmp.path(), &[("02", "glasses"), ("02", "wink")]);
+    let sent = wavegate(&[
+        os("teleop"),
+        os("send"),
+        os("--dir"),
+        frames.as_os_str(),
+        os("--to"),
+        os(&listen),
+        os("--payload-type"),
+        os("97"),
+    ]);
+    assert!(
+        sent.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sent.stderr)
+    );
+    let out = child.wait_with_output().unwrap();
+    assert_one_line_error(&out, "payload type 97", &[]);
+}
