@@ -392,6 +392,16 @@ fn wait_bound(port: u16, child: &mut std::process::Child) {
     }
 }
 
+/// `wavegate teleop send --dir frames --to listen extra...`, which must succeed.
+fn send(frames: &Path, listen: &str, extra: &[&str]) {
+    let mut args = vec![os("teleop"), os("send"), os("--dir"), frames.as_os_str()];
+    args.extend([os("--to"), os(listen)]);
+    args.extend(extra.iter().map(|a| os(a)));
+    let sent = wavegate(&args);
+    let stderr = String::from_utf8_lossy(&sent.stderr);
+    assert!(sent.status.success(), "teleop send: {stderr}");
+}
+
 #[test]
 fn live_frames_from_the_teleop_link_say_how_they_were_shown() {
     let tmp = tempfile::tempdir().unwrap();
@@ -424,21 +434,7 @@ fn live_frames_from_the_teleop_link_say_how_they_were_shown() {
         .spawn()
         .expect("the wavegate binary runs");
     wait_bound(port, &mut child);
-    let sent = wavegate(&[
-        os("teleop"),
-        os("send"),
-        os("--dir"),
-        frames.as_os_str(),
-        os("--to"),
-        os(&listen),
-        os("--fps"),
-        os("4"),
-    ]);
-    assert!(
-        sent.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sent.stderr)
-    );
+    send(&frames, &listen, &["--fps", "4"]);
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),
@@ -502,21 +498,7 @@ fn a_live_loop_that_received_nothing_exits_2() {
         .expect("the wavegate binary runs");
     wait_bound(port, &mut child);
     let frames = walk_past(tmp.path(), &[("02", "glasses"), ("02", "wink")]);
-    let sent = wavegate(&[
-        os("teleop"),
-        os("send"),
-        os("--dir"),
-        frames.as_os_str(),
-        os("--to"),
-        os(&listen),
-        os("--payload-type"),
-        os("97"),
-    ]);
-    assert!(
-        sent.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sent.stderr)
-    );
+    send(&frames, &listen, &["--payload-type", "97"]);
     let out = child.wait_with_output().unwrap();
     assert_one_line_error(&out, "payload type 97", &[]);
 }
