@@ -396,7 +396,7 @@ fn wait_bound(port: u16, child: &mut std::process::Child) {
 fn send(frames: &Path, listen: &str, extra: &[&str]) {
     let mut args = vec![os("teleop"), os("send"), os("--dir"), frames.as_os_str()];
     args.extend([os("--to"), os(listen)]);
-    args.extend(extra.iter().map(|a| os(a)));
+    args.extend(extra.iter().copied().map(os));
     let sent = wavegate(&args);
     let stderr = String::from_utf8_lossy(&sent.stderr);
     assert!(sent.status.success(), "teleop send: {stderr}");
