@@ -21,7 +21,7 @@ pub struct FrameScore {
     /// The predictor's name.
     pub method: String,
     /// PSNR of the prediction against the true frame, dB (peak 255; identical frames score
-    /// [`PSNR_CAP_DB`]).
+    /// [`crate::metrics::PSNR_CAP_DB`]).
     pub psnr: f64,
     /// Mean SSIM against the true frame.
     pub ssim: f64,
