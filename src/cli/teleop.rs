@@ -196,8 +196,10 @@ pub struct ViewArgs {
     /// Address to listen on.
     #[arg(long, value_name = "ADDR:PORT")]
     pub listen: SocketAddr,
-    /// Playout delay in milliseconds after a frame's nominal arrival.
-    #[arg(long, value_name = "MS")]
+    /// How long after its nominal arrival an incomplete frame waits for its lost packets
+    /// before it is concealed, in milliseconds (a complete frame is shown at once with
+    /// --playout low-latency).
+    #[arg(long, value_name = "MS", default_value_t = 100)]
     pub deadline: u64,
     /// Predictor for lost lines and frames: repeat, linear, block, block8, block-diamond or
     /// wavelet (as in `wavegate predict`).
