@@ -162,8 +162,18 @@ fn text(out: &HriFrame) -> String {
         .map_or_else(|| "none".to_string(), |c| format!("{c:.1}"));
     format!(
         "frame {} [{shown}]: {who}; clearance {clearance}; force {:.3} ({:+.3}, {:+.3}); {:.1} ms",
-        out.frame, out.force.magnitude, out.force.fx, out.force.fy, out.ms
+        out.frame,
+        out.force.magnitude,
+        shown_as_3_decimals(out.force.fx),
+        shown_as_3_decimals(out.force.fy),
+        out.ms
     )
+}
+
+/// `v` rounded to 3 decimals with a zero that prints without a sign: the sector sum leaves
+/// components of ±1e-8, which `{:+.3}` would print as `-0.000`.
+fn shown_as_3_decimals(v: f32) -> f32 {
+    (v * 1000.0).round() / 1000.0 + 0.0
 }
 
 fn link_name(out: &HriFrame) -> &'static str {
@@ -320,4 +330,17 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn rounding_noise_prints_as_an_unsigned_zero() {
+        let zero = super::shown_as_3_decimals(-1e-8);
+        assert_eq!(format!("{zero:+.3}"), "+0.000");
+        assert_eq!(
+            format!("{:+.3}", super::shown_as_3_decimals(-0.25)),
+            "-0.250"
+        );
+    }
 }
