@@ -57,12 +57,13 @@ pub struct Args {
     /// Live source: playout delay in milliseconds.
     #[arg(long, value_name = "MS", default_value = "60")]
     pub deadline: u64,
-    /// Live source: stop after this many milliseconds without an accepted packet.
-    #[arg(long, value_name = "MS", default_value = "2000")]
+    /// Live source: stop after this many milliseconds without an accepted packet (at most
+    /// a day).
+    #[arg(long, value_name = "MS", default_value = "2000", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub idle: u64,
     /// Live source: wait at most this many milliseconds for the first packet (default: as
-    /// long as it takes); exit 2 when nothing came.
-    #[arg(long, value_name = "MS")]
+    /// long as it takes; at most a day); exit 2 when nothing came.
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub wait: Option<u64>,
     /// Live source: the session description (`teleop send --sdp`, ffmpeg): frame size,
     /// sampling and payload type.
@@ -185,20 +186,38 @@ fn link_name(out: &HriFrame) -> &'static str {
 }
 
 /// Frame times from RTP timestamps: 90 kHz ticks since the first frame, unwrapped across
-/// the 32-bit wrap (each step is taken as the signed difference to the last timestamp).
-#[derive(Default)]
+/// the 32-bit wrap. A step backwards or of more than 10 s is a new sender (a re-lock: its
+/// timestamps start anywhere) and counts as one nominal frame, so the clock only moves
+/// forward and the link-loss fall is never frozen.
 struct RtpClock {
     last: Option<u32>,
-    ticks: i64,
+    ticks: u64,
+    nominal: u64,
 }
 
 impl RtpClock {
+    const MAX_STEP: u32 = 10 * 90_000;
+
+    fn new(fps: f32) -> Self {
+        let nominal = (90_000.0 / f64::from(fps)).round().max(1.0) as u64;
+        RtpClock {
+            last: None,
+            ticks: 0,
+            nominal,
+        }
+    }
+
     fn time(&mut self, timestamp: u32) -> Duration {
         if let Some(last) = self.last {
-            self.ticks += i64::from(timestamp.wrapping_sub(last) as i32);
+            let step = timestamp.wrapping_sub(last);
+            self.ticks += if step <= Self::MAX_STEP {
+                u64::from(step)
+            } else {
+                self.nominal
+            };
         }
         self.last = Some(timestamp);
-        Duration::from_secs_f64(self.ticks.max(0) as f64 / 90_000.0)
+        Duration::from_micros(self.ticks.saturating_mul(100) / 9)
     }
 }
 
@@ -206,8 +225,8 @@ impl RtpClock {
 pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
     let footprint = args.robot.footprint()?;
     args.robot.heading()?;
-    if let Some(fps) = args.fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
-        bail!("--fps {fps}: expected a positive number of frames per second");
+    if let Some(fps) = args.fps.filter(|f| !(0.1..=1000.0).contains(f)) {
+        bail!("--fps {fps}: expected a frame rate from 0.1 to 1000");
     }
     if args.window == 0 || args.votes == 0 || args.votes > args.window {
         bail!(
@@ -299,7 +318,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         // loop takes the newest frame and the ones it had no time for are counted.
         let receiver = BackgroundReceiver::spawn(listen, options, predictor)?;
         let mut missed = 0;
-        let mut clock = RtpClock::default();
+        let mut clock = RtpClock::new(fps);
         while run.frames < limit {
             let Some(live) = receiver.next_frame()? else {
                 break;

@@ -114,8 +114,8 @@ pub struct RelayArgs {
     /// Seed of the loss and jitter draws.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Stop after this many milliseconds without a packet.
-    #[arg(long, value_name = "MS")]
+    /// Stop after this many milliseconds without a packet (at most a day).
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub idle: Option<u64>,
 }
 
@@ -217,8 +217,8 @@ pub struct ViewArgs {
     /// Stop after this many shown frames.
     #[arg(long, value_name = "N")]
     pub frames: Option<u64>,
-    /// Stop when no packet has come for this many milliseconds.
-    #[arg(long, value_name = "MS", default_value_t = 2000)]
+    /// Stop when no packet has come for this many milliseconds (at most a day).
+    #[arg(long, value_name = "MS", default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub idle: u64,
     /// Frame size, WIDTHxHEIGHT (default: learned from the stream).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
@@ -233,8 +233,8 @@ pub struct ViewArgs {
     #[arg(long, value_enum, default_value_t = PlayoutArg::LowLatency)]
     pub playout: PlayoutArg,
     /// Wait at most this many milliseconds for the first packet (default: as long as it
-    /// takes).
-    #[arg(long, value_name = "MS")]
+    /// takes; at most a day).
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub wait: Option<u64>,
     /// RTP payload type of the stream.
     #[arg(long, value_name = "PT", default_value_t = 96, value_parser = clap::value_parser!(u8).range(0..=127))]

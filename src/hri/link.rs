@@ -2,16 +2,21 @@
 //! frames that arrived, never from the predictor's extrapolation.
 //!
 //! # The rule
-//! A frame that arrived (real, or concealed: most of its lines came) measures the force and
-//! the link is [`LinkState::Up`]. A predicted frame (nothing of it came) measures nothing:
-//! for the first [`LinkLossOptions::hold_frames`] predicted frames in a row the last
-//! measured force is held ([`LinkState::Predicting`]); from the next one the link is
-//! [`LinkState::Lost`] and the held force falls linearly to zero over
-//! [`LinkLossOptions::decay`] of frame time, counted from the last held frame. The first
-//! frame that arrives again measures afresh. Before any frame arrived, the force is zero.
+//! A frame that arrived (real, or concealed with at most half its lines filled in: the HRI
+//! loop decides which) measures the force and the link is [`LinkState::Up`]. Any other
+//! frame measures nothing: for the first [`LinkLossOptions::hold_frames`] such frames in a
+//! row the last measured force is held ([`LinkState::Predicting`]); from the next one the
+//! link is [`LinkState::Lost`] and the held force falls linearly to zero, over
+//! [`LinkLossOptions::decay`] of frame time counted from the last held frame or over
+//! [`LinkLossOptions::fall_frames`] frames, whichever ends first. [`GuardedForce::scale`]
+//! is what is left of it, for the caller to scale its smoothed output too, so that the
+//! force felt reaches zero with it. The first frame that arrives again measures afresh.
+//! Before any frame arrived, the force is zero.
 //!
-//! With the defaults (3 frames, 0.3 s) at 30 fps a dropout of 100 ms is bridged at full
-//! force, and the force is gone 0.4 s after the last frame that arrived.
+//! With the defaults (3 frames, 0.3 s, 6 frames) a dropout of 3 frames is bridged at full
+//! force, and the force is zero on the 9th predicted frame in a row at most: before the
+//! receiver's 10th and last ([`crate::teleop::JitterOptions::max_predicted_run`]), after
+//! which no frame comes until the link is back.
 
 use std::time::Duration;
 
@@ -29,6 +34,9 @@ pub struct LinkLossOptions {
     /// Frame time over which the held force then falls to zero (more than zero). Default
     /// 0.3 s.
     pub decay: Duration,
+    /// Frames over which it falls to zero at the latest (at least 1), whatever the frame
+    /// times say (a clock that stalls cannot hold the force). Default 6.
+    pub fall_frames: usize,
 }
 
 impl Default for LinkLossOptions {
@@ -36,13 +44,21 @@ impl Default for LinkLossOptions {
         LinkLossOptions {
             hold_frames: 3,
             decay: Duration::from_millis(300),
+            fall_frames: 6,
         }
     }
 }
 
 impl LinkLossOptions {
-    /// Checks that the decay is not zero.
+    /// Checks that the decay and the fall frames are not zero.
     pub fn validate(&self) -> Result<()> {
+        if self.fall_frames == 0 {
+            return Err(Error::Parameter {
+                name: "link-loss fall frames",
+                value: "0".into(),
+                expected: "at least 1 frame",
+            });
+        }
         if self.decay.is_zero() {
             return Err(Error::Parameter {
                 name: "link-loss decay",
@@ -62,7 +78,9 @@ pub enum LinkState {
     Up,
     /// Nothing of the frame arrived: the last measured force is held.
     Predicting,
-    /// Too many frames in a row predicted: the held force falls to zero.
+    /// Too many frames in a row predicted: the held force falls to zero (`link-lost` in
+    /// JSON).
+    #[serde(rename = "link-lost")]
     Lost,
 }
 
@@ -73,6 +91,8 @@ pub struct GuardedForce {
     pub force: Force,
     /// Up, predicting or lost.
     pub state: LinkState,
+    /// What is left of the held force: 1 while up or predicting, falling to 0 while lost.
+    pub scale: f32,
 }
 
 /// Applies the rule of the module frame after frame.
@@ -122,6 +142,7 @@ impl LinkGuard {
             return GuardedForce {
                 force: measured,
                 state: LinkState::Up,
+                scale: 1.0,
             };
         }
         self.predicted_run += 1;
@@ -133,13 +154,18 @@ impl LinkGuard {
             return GuardedForce {
                 force: held,
                 state: LinkState::Predicting,
+                scale: 1.0,
             };
         }
         let since = time.saturating_sub(self.held_until).as_secs_f32();
-        let left = (1.0 - since / self.options.decay.as_secs_f32()).clamp(0.0, 1.0);
+        let by_time = 1.0 - since / self.options.decay.as_secs_f32();
+        let fallen = self.predicted_run - self.options.hold_frames;
+        let by_frames = 1.0 - fallen as f32 / self.options.fall_frames as f32;
+        let left = by_time.min(by_frames).clamp(0.0, 1.0);
         GuardedForce {
             force: Force::new(held.fx * left, held.fy * left, held.axes),
             state: LinkState::Lost,
+            scale: left,
         }
     }
 }
@@ -183,7 +209,9 @@ mod tests {
                 g.force.magnitude < last || g.force.magnitude == 0.0,
                 "frame {k}"
             );
-            let expected = (1.0 - (k - 3) as f32 * PERIOD.as_secs_f32() / 0.3).max(0.0);
+            let by_time = 1.0 - (k - 3) as f32 * PERIOD.as_secs_f32() / 0.3;
+            let by_frames = 1.0 - (k - 3) as f32 / 6.0;
+            let expected = by_time.min(by_frames).max(0.0);
             assert!(
                 (g.force.magnitude - expected).abs() < 1e-4,
                 "frame {k}: {g:?}"
@@ -195,6 +223,20 @@ mod tests {
         let back = Force::new(0.1, 0.0, Axes::Base);
         let g = guard.update(FrameKind::Concealed { lines: 4 }, at(21), back);
         assert_eq!((g.force, g.state), (back, LinkState::Up));
+    }
+
+    #[test]
+    fn a_stalled_clock_still_lets_the_force_fall_within_the_fall_frames() {
+        let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
+        let push = Force::new(1.0, 0.0, Axes::Base);
+        guard.update(FrameKind::Real, at(0), push);
+        // Every predicted frame at the same time: only the frame count makes it fall.
+        let last = (1..=9)
+            .map(|_| guard.update(FrameKind::Predicted, at(0), push))
+            .last()
+            .unwrap();
+        assert_eq!((last.state, last.scale), (LinkState::Lost, 0.0));
+        assert_eq!(last.force.magnitude, 0.0);
     }
 
     #[test]

@@ -115,7 +115,8 @@ pub struct FrameInfo {
 
 impl FrameInfo {
     /// Frame `index` of a recording at `fps` frames per second, every pixel real (a
-    /// non-positive or non-finite rate counts as 30 fps).
+    /// non-positive or non-finite rate counts as 30 fps; a time too long to represent is
+    /// the longest `Duration`).
     pub fn recorded(index: u64, fps: f64) -> Self {
         let fps = if fps.is_finite() && fps > 0.0 {
             fps
@@ -125,7 +126,7 @@ impl FrameInfo {
         FrameInfo {
             index,
             kind: FrameKind::Real,
-            time: Duration::from_secs_f64(index as f64 / fps),
+            time: Duration::try_from_secs_f64(index as f64 / fps).unwrap_or(Duration::MAX),
         }
     }
 }
@@ -306,7 +307,17 @@ impl Hri {
     /// One frame: identity, obstacles and force (see the module).
     pub fn step(&mut self, frame: &Plane<u8>, info: FrameInfo) -> Result<HriFrame> {
         let started = Instant::now();
-        let arrived = LinkGuard::arrived(info.kind);
+        // A frame with more than half its lines filled in is mostly the predictor's: like a
+        // predicted one, it decides nothing.
+        let arrived = match info.kind {
+            FrameKind::Concealed { lines } => 2 * lines <= frame.height(),
+            kind => LinkGuard::arrived(kind),
+        };
+        let kind = if arrived {
+            info.kind
+        } else {
+            FrameKind::Predicted
+        };
         if arrived {
             // One wavelet transform: its edges are the obstacles'.
             wavelet_edges_into(
@@ -318,9 +329,16 @@ impl Hri {
             self.step
                 .from_edge_map_into(&self.edges, &mut self.obstacle_ws, &mut self.reading)?;
         }
-        let guarded = self.link.update(info.kind, info.time, self.reading.force);
+        let guarded = self.link.update(kind, info.time, self.reading.force);
         let dt = self.time_step(info.time);
-        let force = self.force.update(guarded.force, dt)?;
+        let smoothed = self.force.update(guarded.force, dt)?;
+        // While the link is lost the force felt falls with the held one, to exactly zero
+        // (the filter's own release would take a second more).
+        let force = Force::new(
+            smoothed.fx * guarded.scale,
+            smoothed.fy * guarded.scale,
+            smoothed.axes,
+        );
 
         let frame_identity = if arrived {
             Some(self.identify(frame, info.index)?)
@@ -602,6 +620,11 @@ mod tests {
                 assert!(out.raw_force.magnitude <= last, "frame {k} falls");
             }
             last = out.raw_force.magnitude;
+            if k == 3 + 8 {
+                // The 9th predicted frame: the force felt is zero, before the receiver's
+                // 10th and last prediction.
+                assert_eq!(out.force.magnitude, 0.0, "frame {k}: {:?}", out.force);
+            }
             states.push(out.link);
         }
         assert_eq!(&states[..3], [LinkState::Predicting; 3]);
@@ -612,6 +635,30 @@ mod tests {
         );
         let now = std::fs::read_to_string(&audit).unwrap().lines().count();
         assert_eq!(now, audit_lines, "a predicted frame writes no audit line");
+    }
+
+    #[test]
+    fn a_frame_mostly_filled_in_decides_nothing() {
+        let tmp = tempfile::tempdir().unwrap();
+        let audit = tmp.path().join("audit.log");
+        let mut hri = hri(tmp.path(), &audit);
+        let face = scene(true);
+        hri.step(&face, at(0, FrameKind::Real)).unwrap();
+        let few = FrameKind::Concealed { lines: H / 4 };
+        let out = hri.step(&face, at(1, few)).unwrap();
+        assert_eq!(out.link, LinkState::Up, "a quarter filled in: measured");
+        let most = FrameKind::Concealed { lines: H * 3 / 4 };
+        let out = hri.step(&face, at(2, most)).unwrap();
+        assert_eq!(
+            out.link,
+            LinkState::Predicting,
+            "three quarters filled in: held"
+        );
+        assert!(out.frame_identity.is_none());
+        assert_eq!(
+            out.shown, most,
+            "the output still says how the frame was made"
+        );
     }
 
     #[test]

@@ -133,15 +133,15 @@ impl<P: Predictor> Receiver<P> {
 
     /// When the stream ends for lack of packets: `idle` after the last accepted packet;
     /// before any, `idle` after the first refused one, or `wait` after the start (`None`:
-    /// never).
+    /// never, as is a time too far to represent).
     fn idle_end(&self) -> Option<Instant> {
         if let Some(at) = self.buffer.last_accepted().or(self.last_accepted) {
-            return Some(at + self.options.idle);
+            return at.checked_add(self.options.idle);
         }
         if let Some(first) = self.buffer.first_packet() {
-            return Some(first + self.options.idle);
+            return first.checked_add(self.options.idle);
         }
-        self.options.wait.map(|w| self.started + w)
+        self.options.wait.and_then(|w| self.started.checked_add(w))
     }
 
     /// The margin before a deadline at which the receiver stops waiting: the configured
