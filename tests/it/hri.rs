@@ -374,6 +374,28 @@ fn bad_input_is_one_line_and_exit_2() {
         frames.as_os_str(),
     ]);
     assert_one_line_error(&out, "--robot", &[]);
+    // A wait beyond any deadline the receiver can represent (it panicked), a rate far
+    // outside a camera's.
+    for (flag, value) in [("--wait", "18446744073709551615"), ("--fps", "1e-20")] {
+        let out = wavegate(&[
+            os("hri"),
+            os("--gallery"),
+            demo.as_os_str(),
+            os("--robot"),
+            os("30,40,5"),
+            os("--listen"),
+            os("127.0.0.1:9"),
+            os(flag),
+            os(value),
+        ]);
+        // clap's own message for a value out of range, ours for the rate: exit 2, no panic.
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {stderr}");
+        assert!(
+            stderr.contains(flag) && !stderr.contains("panicked"),
+            "{stderr}"
+        );
+    }
     assert!(!audit.exists(), "nothing decided, nothing audited");
 }
 
