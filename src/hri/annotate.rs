@@ -12,7 +12,7 @@ use crate::font::{draw_text, text_width};
 use crate::hri::HriFrame;
 use crate::hri::link::LinkState;
 use crate::plane::Plane;
-use crate::robot::ObstacleStep;
+use crate::robot::{ObstacleStep, Units};
 use crate::robot::{draw_footprint, draw_robot_force_arrow};
 use crate::teleop::FrameKind;
 
@@ -111,7 +111,13 @@ fn draw_status(img: &mut RgbImage, out: &HriFrame) {
     };
     let clearance = out
         .clearance
-        .map_or_else(|| "NONE".to_string(), |c| format!("{c:.0} PX"));
+        .map_or_else(
+            || "NONE".to_string(),
+            |c| match out.units {
+                Units::Pixels => format!("{c:.0} PX"),
+                Units::Metres => format!("{c:.2} M"),
+            },
+        );
     let text = format!(
         "FRAME {}  {}  CLEARANCE {}  FORCE {:.2}",
         out.frame, shown, clearance, out.force.magnitude
