@@ -109,15 +109,13 @@ fn draw_status(img: &mut RgbImage, out: &HriFrame) {
         (FrameKind::Predicted, LinkState::Lost) => "PREDICTED, LINK LOST".to_string(),
         (FrameKind::Predicted, _) => "PREDICTED".to_string(),
     };
-    let clearance = out
-        .clearance
-        .map_or_else(
-            || "NONE".to_string(),
-            |c| match out.units {
-                Units::Pixels => format!("{c:.0} PX"),
-                Units::Metres => format!("{c:.2} M"),
-            },
-        );
+    let clearance = out.clearance.map_or_else(
+        || "NONE".to_string(),
+        |c| match out.units {
+            Units::Pixels => format!("{c:.0} PX"),
+            Units::Metres => format!("{c:.2} M"),
+        },
+    );
     let text = format!(
         "FRAME {}  {}  CLEARANCE {}  FORCE {:.2}",
         out.frame, shown, clearance, out.force.magnitude
