@@ -199,7 +199,7 @@ impl RtpClock {
     const MAX_STEP: u32 = 10 * 90_000;
 
     fn new(fps: f32) -> Self {
-        let nominal = (90_000.0 / f64::from(fps)).round().max(1.0) as u64;
+        let nominal = u64::from(wavegate::teleop::frame_period_ticks(f64::from(fps)));
         RtpClock {
             last: None,
             ticks: 0,
@@ -307,7 +307,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 geometry: sdp.map(|s| s.geometry),
                 payload_type: sdp.map_or(args.payload_type, |s| s.payload_type),
                 // The slots follow the sender's frame rate (90 kHz RTP clock) when given.
-                frame_period: args.fps.map(|f| (90_000.0 / f).round().max(1.0) as u32),
+                frame_period: args
+                    .fps
+                    .map(|f| wavegate::teleop::frame_period_ticks(f64::from(f))),
                 history: predictor.history_len().max(1),
                 ..Default::default()
             },

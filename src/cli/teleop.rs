@@ -401,7 +401,7 @@ fn run_view<P: Predictor>(args: &ViewArgs, json: bool, predictor: P) -> anyhow::
     };
     let frame_period = match args.fps {
         Some(fps) if fps.is_finite() && (0.1..=1000.0).contains(&fps) => {
-            Some((90_000.0 / fps).round() as u32)
+            Some(wavegate::teleop::frame_period_ticks(fps))
         }
         Some(fps) => bail!("--fps {fps}: expected a frame rate from 0.1 to 1000"),
         None => None,

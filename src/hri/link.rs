@@ -23,7 +23,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::robot::Force;
+use crate::robot::{Axes, Force};
 use crate::teleop::FrameKind;
 
 /// Settings of the link-loss rule (see the module).
@@ -126,16 +126,22 @@ impl LinkGuard {
         self.held_until = Duration::ZERO;
     }
 
-    /// Whether a frame of `kind` is measured (it arrived) or not (it was predicted).
-    pub fn arrived(kind: FrameKind) -> bool {
-        !matches!(kind, FrameKind::Predicted)
+    /// Whether a frame of `kind`, `height` rows high, is measured: real, or concealed with
+    /// at most half its lines filled in. A frame mostly filled in is mostly the predictor's
+    /// and, like a predicted one, decides nothing.
+    pub fn arrived(kind: FrameKind, height: usize) -> bool {
+        match kind {
+            FrameKind::Real => true,
+            FrameKind::Concealed { lines } => 2 * lines <= height,
+            FrameKind::Predicted => false,
+        }
     }
 
-    /// The force for a frame of `kind` at frame time `time`: `measured` (the force of the
-    /// frame, used only when it arrived; on a predicted frame only its axes are used) or the
-    /// held, decaying one.
-    pub fn update(&mut self, kind: FrameKind, time: Duration, measured: Force) -> GuardedForce {
-        if Self::arrived(kind) {
+    /// The force for a frame at frame time `time`: `measured` (the force of a frame that
+    /// [`arrived`](LinkGuard::arrived)) or, when `measured` is `None`, the held, decaying one
+    /// in the axes of `axes`.
+    pub fn update(&mut self, time: Duration, measured: Option<Force>, axes: Axes) -> GuardedForce {
+        if let Some(measured) = measured {
             self.last_measured = Some(measured);
             self.predicted_run = 0;
             self.held_until = time;
@@ -146,9 +152,7 @@ impl LinkGuard {
             };
         }
         self.predicted_run += 1;
-        let held = self
-            .last_measured
-            .unwrap_or_else(|| Force::zero(measured.axes));
+        let held = self.last_measured.unwrap_or_else(|| Force::zero(axes));
         if self.predicted_run <= self.options.hold_frames {
             self.held_until = time;
             return GuardedForce {
@@ -173,7 +177,6 @@ impl LinkGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::Axes;
 
     const PERIOD: Duration = Duration::from_micros(33_333);
 
@@ -185,15 +188,11 @@ mod tests {
     fn arrived_frames_measure_predicted_ones_hold_then_decay_to_zero() {
         let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
         let push = Force::new(-0.6, 0.8, Axes::Base);
-        let up = guard.update(FrameKind::Real, at(0), push);
+        let up = guard.update(at(0), Some(push), Axes::Base);
         assert_eq!((up.force, up.state), (push, LinkState::Up));
         // Three predicted frames: held at full scale.
         for k in 1..=3 {
-            let g = guard.update(
-                FrameKind::Predicted,
-                at(k),
-                Force::new(9.0, 9.0, Axes::Base),
-            );
+            let g = guard.update(at(k), None, Axes::Base);
             assert_eq!(
                 (g.force, g.state),
                 (push, LinkState::Predicting),
@@ -203,7 +202,7 @@ mod tests {
         // Then lost: falling linearly, never growing, zero 0.3 s after the last held frame.
         let mut last = push.magnitude;
         for k in 4..=20 {
-            let g = guard.update(FrameKind::Predicted, at(k), push);
+            let g = guard.update(at(k), None, Axes::Base);
             assert_eq!(g.state, LinkState::Lost);
             assert!(
                 g.force.magnitude < last || g.force.magnitude == 0.0,
@@ -221,7 +220,7 @@ mod tests {
         assert_eq!(last, 0.0);
         // The link is back: the frame measures afresh.
         let back = Force::new(0.1, 0.0, Axes::Base);
-        let g = guard.update(FrameKind::Concealed { lines: 4 }, at(21), back);
+        let g = guard.update(at(21), Some(back), Axes::Base);
         assert_eq!((g.force, g.state), (back, LinkState::Up));
     }
 
@@ -229,10 +228,10 @@ mod tests {
     fn a_stalled_clock_still_lets_the_force_fall_within_the_fall_frames() {
         let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
         let push = Force::new(1.0, 0.0, Axes::Base);
-        guard.update(FrameKind::Real, at(0), push);
+        guard.update(at(0), Some(push), Axes::Base);
         // Every predicted frame at the same time: only the frame count makes it fall.
         let last = (1..=9)
-            .map(|_| guard.update(FrameKind::Predicted, at(0), push))
+            .map(|_| guard.update(at(0), None, Axes::Base))
             .last()
             .unwrap();
         assert_eq!((last.state, last.scale), (LinkState::Lost, 0.0));
@@ -242,13 +241,20 @@ mod tests {
     #[test]
     fn nothing_measured_yet_is_no_force() {
         let mut guard = LinkGuard::new(LinkLossOptions::default()).unwrap();
-        let g = guard.update(
-            FrameKind::Predicted,
-            at(0),
-            Force::new(1.0, 0.0, Axes::Base),
-        );
+        let g = guard.update(at(0), None, Axes::Base);
         assert_eq!(g.force, Force::zero(Axes::Base));
         assert_eq!(g.state, LinkState::Predicting);
+    }
+
+    #[test]
+    fn a_frame_arrived_when_real_or_at_most_half_filled_in() {
+        assert!(LinkGuard::arrived(FrameKind::Real, 480));
+        assert!(LinkGuard::arrived(FrameKind::Concealed { lines: 240 }, 480));
+        assert!(!LinkGuard::arrived(
+            FrameKind::Concealed { lines: 241 },
+            480
+        ));
+        assert!(!LinkGuard::arrived(FrameKind::Predicted, 480));
     }
 
     #[test]

@@ -307,17 +307,7 @@ impl Hri {
     /// One frame: identity, obstacles and force (see the module).
     pub fn step(&mut self, frame: &Plane<u8>, info: FrameInfo) -> Result<HriFrame> {
         let started = Instant::now();
-        // A frame with more than half its lines filled in is mostly the predictor's: like a
-        // predicted one, it decides nothing.
-        let arrived = match info.kind {
-            FrameKind::Concealed { lines } => 2 * lines <= frame.height(),
-            kind => LinkGuard::arrived(kind),
-        };
-        let kind = if arrived {
-            info.kind
-        } else {
-            FrameKind::Predicted
-        };
+        let arrived = LinkGuard::arrived(info.kind, frame.height());
         if arrived {
             // One wavelet transform: its edges are the obstacles'.
             wavelet_edges_into(
@@ -329,7 +319,10 @@ impl Hri {
             self.step
                 .from_edge_map_into(&self.edges, &mut self.obstacle_ws, &mut self.reading)?;
         }
-        let guarded = self.link.update(kind, info.time, self.reading.force);
+        let measured = arrived.then_some(self.reading.force);
+        let guarded = self
+            .link
+            .update(info.time, measured, self.reading.force.axes);
         let dt = self.time_step(info.time);
         let smoothed = self.force.update(guarded.force, dt)?;
         // While the link is lost the force felt falls with the held one, to exactly zero
@@ -340,14 +333,16 @@ impl Hri {
             smoothed.axes,
         );
 
-        let frame_identity = if arrived {
-            Some(self.identify(frame, info.index)?)
+        let seen = if arrived {
+            self.identify(frame, info.index)?
         } else {
-            None
+            Seen {
+                own: None,
+                faces_found: 0,
+                face: None,
+                person: self.person(),
+            }
         };
-        let (faces_found, face) = frame_identity
-            .as_ref()
-            .map_or((0, None), |(_, raw)| (raw.faces_found, raw.face));
         let report = &self.reading.report;
         Ok(HriFrame {
             schema_version: SCHEMA_VERSION,
@@ -359,10 +354,10 @@ impl Hri {
                 _ => 0,
             },
             link: guarded.state,
-            person: self.person(),
-            frame_identity: frame_identity.map(|(own, _)| own),
-            faces_found,
-            face,
+            person: seen.person,
+            frame_identity: seen.own,
+            faces_found: seen.faces_found,
+            face: seen.face,
             force,
             raw_force: guarded.force,
             clearance: report.clearance,
@@ -383,12 +378,9 @@ impl Hri {
         measured.map_or(self.options.frame_interval, |d| d.as_secs_f32())
     }
 
-    /// This frame's identification, its vote and the smoothed decision recorded.
-    fn identify(
-        &mut self,
-        frame: &Plane<u8>,
-        index: u64,
-    ) -> Result<(FrameIdentity, IdentifyOutcome)> {
+    /// This frame's identification (its own answer and the checkpoint's outcome), its vote,
+    /// and the smoothed person, recorded in the audit log.
+    fn identify(&mut self, frame: &Plane<u8>, index: u64) -> Result<Seen> {
         use std::fmt::Write as _;
         self.source.clear();
         let _ = write!(self.source, "hri frame {index}");
@@ -403,7 +395,8 @@ impl Hri {
             score: c.score,
         });
         self.identity.update(Observation { best: vote });
-        let acted_on = smoothed_outcome(&raw, self.person().as_ref());
+        let person = self.person();
+        let acted_on = smoothed_outcome(&raw, person.as_ref());
         self.checkpoint.record_identify(&probe, &acted_on)?;
         let own = FrameIdentity {
             decision: raw.decision,
@@ -411,7 +404,12 @@ impl Hri {
             score: raw.best.as_ref().map(|b| b.score),
             reason: raw.reason,
         };
-        Ok((own, raw))
+        Ok(Seen {
+            own: Some(own),
+            faces_found: raw.faces_found,
+            face: raw.face,
+            person,
+        })
     }
 
     /// Who stands in front by the smoothed answer over the window.
@@ -428,6 +426,15 @@ impl Hri {
             votes: s.votes,
         })
     }
+}
+
+/// Who the loop saw in one frame: its own answer (`None` when not examined), its faces, and
+/// the smoothed person after it.
+struct Seen {
+    own: Option<FrameIdentity>,
+    faces_found: usize,
+    face: Option<FaceBox>,
+    person: Option<Person>,
 }
 
 /// The decision the loop acts on, as an outcome to record: the smoothed person (or nobody),

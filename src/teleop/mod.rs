@@ -34,7 +34,7 @@ pub use background::{BackgroundReceiver, LiveFrame};
 pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
 pub use jitter::{
     FrameKind, JitterBuffer, JitterOptions, MaxSize, PacketCounts, Playout, Refusal,
-    RefusalSummary, Refusals, ShownFrame,
+    RefusalSummary, Refusals, ShownFrame, frame_period_ticks,
 };
 pub use receiver::{ReceivedFrame, Receiver, ReceiverOptions};
 pub use relay::{GilbertElliott, LossOptions, Relay, RelayOptions, RelaySummary};

@@ -54,6 +54,12 @@ pub use refusal::{Refusal, RefusalSummary, Refusals};
 /// The RTP clock rate of video.
 pub const VIDEO_CLOCK_HZ: u32 = 90_000;
 
+/// The frame period in 90 kHz ticks of a stream at `fps` frames per second (at least one
+/// tick; the caller checks the rate is finite and positive).
+pub fn frame_period_ticks(fps: f64) -> u32 {
+    (f64::from(VIDEO_CLOCK_HZ) / fps).round().max(1.0) as u32
+}
+
 /// Past frames handed to the predictor at most.
 pub const MAX_HISTORY: usize = 8;
 
