@@ -180,13 +180,17 @@ impl ForceOptions {
         ws: &mut ForceWorkspace,
     ) -> Force {
         let axes = robot.axes().axes;
-        robot.sector_push_into(mask, |c| self.magnitude(c), &mut ws.push);
-        let weight = 0.5 * std::f32::consts::TAU / ws.push.len().max(1) as f32;
+        // The sum around the robot: the force with `Sectors`, the side of the obstacles at
+        // contact; `Nearest` away from contact does not need it.
         let (mut sx, mut sy) = (0.0f32, 0.0f32);
-        for (&m, &a) in ws.push.iter().zip(robot.force_bearings()) {
-            if m > 0.0 {
-                sx -= weight * m * a.cos();
-                sy -= weight * m * a.sin();
+        if self.combine == Combine::Sectors || report.collision {
+            robot.sector_push_into(mask, |c| self.magnitude(c), &mut ws.push);
+            let weight = 0.5 * std::f32::consts::TAU / ws.push.len().max(1) as f32;
+            for (&m, &(cos, sin)) in ws.push.iter().zip(robot.force_directions()) {
+                if m > 0.0 {
+                    sx -= weight * m * cos;
+                    sy -= weight * m * sin;
+                }
             }
         }
         let (fx, fy) = match self.combine {

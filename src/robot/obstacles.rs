@@ -242,8 +242,9 @@ pub struct Robot {
     position_of: Vec<f32>,
     /// Per cell, the same in units of the force's bearings: in `[0, FORCE_BEARINGS)`.
     force_position_of: Vec<f32>,
-    /// The force's bearings (radians, in the robot's axes).
-    force_bearings: Vec<f32>,
+    /// The force's bearings as unit vectors `(cos, sin)` in the robot's axes (made once: the
+    /// force sums along them every frame).
+    force_directions: Vec<(f32, f32)>,
     /// Per cell, its distance from the centre, in cells.
     range_of: Vec<f32>,
     /// Per cell, its distance from the footprint's outline along its bearing (the range minus
@@ -359,8 +360,11 @@ impl Robot {
             }
         }
         let bearings: Vec<f32> = (0..k).map(|s| angle_min + s as f32 * inc).collect();
-        let force_bearings = (0..FORCE_BEARINGS)
-            .map(|s| angle_min + s as f32 * force_inc)
+        let force_directions = (0..FORCE_BEARINGS)
+            .map(|s| {
+                let a = angle_min + s as f32 * force_inc;
+                (a.cos(), a.sin())
+            })
             .collect();
         let control = cells.outline_points(options.control_points);
         let (samples, interior) = match &cells {
@@ -386,7 +390,7 @@ impl Robot {
             basis,
             position_of,
             force_position_of,
-            force_bearings,
+            force_directions,
             range_of,
             clearance_of,
             control,
@@ -431,13 +435,13 @@ impl Robot {
         &self.options
     }
 
-    /// The bearings of [`Robot::sector_push_into`]'s values: [`FORCE_BEARINGS`] of them, one
-    /// a degree from −π, in [`Robot::axes`].
-    pub fn force_bearings(&self) -> &[f32] {
-        &self.force_bearings
+    /// The bearings of [`Robot::sector_push_into`]'s values as unit vectors `(cos, sin)`:
+    /// [`FORCE_BEARINGS`] of them, one a degree from −π, in [`Robot::axes`].
+    pub fn force_directions(&self) -> &[(f32, f32)] {
+        &self.force_directions
     }
 
-    /// Per force bearing ([`Robot::force_bearings`]), the strongest repulsion
+    /// Per force bearing ([`Robot::force_directions`]), the strongest repulsion
     /// `magnitude(clearance)` (clearance in units) of the obstacle cells seen around it, into
     /// `out`: each obstacle cell is seen over the angle it fills from the centre (half a cell
     /// either side of its bearing, widened by one bearing's width), and counts for every
