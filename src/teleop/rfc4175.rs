@@ -523,6 +523,15 @@ pub struct Payload {
     pub segments: Vec<Segment>,
 }
 
+impl Payload {
+    /// True when the first segment starts a frame (line 0, offset 0).
+    pub(crate) fn starts_frame(&self) -> bool {
+        self.segments
+            .first()
+            .is_some_and(|s| s.line == 0 && s.offset == 0)
+    }
+}
+
 /// Parses an RFC 4175 payload of `geometry`'s sampling into `out` (cleared first), checking
 /// every segment against `geometry`. Never reads outside `payload`; any fault is an error
 /// and nothing of the packet should be used. A segment that cannot be of the sampling (a

@@ -367,14 +367,6 @@ impl<P: Predictor> JitterBuffer<P> {
             self.counts.dropped += 1;
             self.refusals.note(r, 1);
         }
-        let given_up = self.source.take_discarded();
-        if given_up > 0 {
-            self.counts.dropped += given_up;
-            let expected = self.source.ssrc().unwrap_or_default();
-            let got = parse(bytes).map_or(0, |p| p.header.ssrc);
-            self.refusals
-                .note(PacketError::Ssrc { got, expected }.into(), given_up);
-        }
         outcome
     }
 
@@ -382,11 +374,7 @@ impl<P: Predictor> JitterBuffer<P> {
     fn starts_frame(&mut self, payload: &[u8]) -> bool {
         let geometry = self.geometry.unwrap_or(self.probe.cap());
         parse_payload_into(payload, geometry, &mut self.scratch).is_ok()
-            && self
-                .scratch
-                .segments
-                .first()
-                .is_some_and(|s| s.line == 0 && s.offset == 0)
+            && self.scratch.starts_frame()
     }
 
     fn accept(&mut self, bytes: &[u8], now: Instant) -> Result<(), Refusal> {
@@ -401,7 +389,17 @@ impl<P: Predictor> JitterBuffer<P> {
                 marker: header.marker,
                 starts_frame,
             };
-            match self.source.check(header.ssrc, now, bytes, foreign) {
+            let verdict = self.source.check(header.ssrc, now, bytes, foreign);
+            // Packets of a waiting source that the check gave up on are refused too.
+            let given_up = self.source.take_discarded();
+            if given_up > 0 {
+                self.counts.dropped += given_up;
+                let expected = self.source.ssrc().unwrap_or_default();
+                let got = header.ssrc;
+                self.refusals
+                    .note(PacketError::Ssrc { got, expected }.into(), given_up);
+            }
+            match verdict {
                 SourceVerdict::Locked => {}
                 SourceVerdict::Held => return Ok(()),
                 SourceVerdict::Refused => {
@@ -489,11 +487,7 @@ impl<P: Predictor> JitterBuffer<P> {
                 &mut assembly.mask,
             );
         }
-        let starts_frame = self
-            .payload
-            .segments
-            .first()
-            .is_some_and(|s| s.line == 0 && s.offset == 0);
+        let starts_frame = self.payload.starts_frame();
         self.frames.note(
             index,
             PacketInfo {
@@ -716,10 +710,7 @@ impl<P: Predictor> JitterBuffer<P> {
             mask,
         });
         self.schedule.shown(next.rel, kind == FrameKind::Predicted);
-        let period = self
-            .schedule
-            .period()
-            .unwrap_or(i64::from(VIDEO_CLOCK_HZ / 30));
+        let period = i64::from(self.period());
         let (base_position, base_rel) = match self.position_base {
             Some((p, r)) if next.rel >= r => (p, r),
             _ => {
