@@ -328,18 +328,28 @@ mod tests {
         }
     }
 
+    /// A `w × h` mask with about `density` % obstacle pixels, from a xorshift seeded by
+    /// `seed`.
+    fn random_mask(w: usize, h: usize, density: u32, seed: u64) -> Plane<u8> {
+        let mut state = seed | 1;
+        Plane::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            if (state % 100) < u64::from(density) {
+                255
+            } else {
+                0
+            }
+        })
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
         #[test]
         fn equals_brute_force(w in 1usize..24, h in 1usize..24, density in 0u32..=100,
                               seed in any::<u64>()) {
-            let mut state = seed | 1;
-            let mask = Plane::from_fn(w, h, |_, _| {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                if (state % 100) < u64::from(density) { 255 } else { 0 }
-            });
+            let mask = random_mask(w, h, density, seed);
             check(&mask);
         }
     }
@@ -349,13 +359,7 @@ mod tests {
         #[test]
         fn ties_go_to_the_smallest_column_then_row(w in 1usize..20, h in 1usize..20,
                                                    density in 1u32..=30, seed in any::<u64>()) {
-            let mut state = seed | 1;
-            let mask = Plane::from_fn(w, h, |_, _| {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                if (state % 100) < u64::from(density) { 255 } else { 0 }
-            });
+            let mask = random_mask(w, h, density, seed);
             let field = distance_transform(&mask).unwrap();
             for y in 0..h {
                 for x in 0..w {
