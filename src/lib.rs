@@ -35,6 +35,7 @@ pub mod metrics;
 pub mod plane;
 pub mod predict;
 pub mod robot;
+pub mod station;
 pub mod subspace;
 pub mod teleop;
 pub mod wavelet;
