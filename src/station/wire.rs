@@ -85,7 +85,10 @@ pub fn encode_frame(layers: &FrameLayers<'_>, out: &mut Vec<u8>) -> crate::Resul
         });
     };
     let mut present = LAYER_GREY;
-    for (layer, bit) in [(layers.edges, LAYER_EDGES), (layers.distance, LAYER_DISTANCE)] {
+    for (layer, bit) in [
+        (layers.edges, LAYER_EDGES),
+        (layers.distance, LAYER_DISTANCE),
+    ] {
         if let Some(p) = layer {
             if p.dims() != (w, h) {
                 return Err(crate::Error::Parameter {
@@ -143,15 +146,25 @@ pub fn decode_frame(bytes: &[u8]) -> Option<DecodedFrame> {
     let frame = u64::from_le_bytes(header[8..16].try_into().ok()?);
     let arrived_unix_ms = f64::from_le_bytes(header[16..24].try_into().ok()?);
     let n = w * h;
-    let count = 1 + usize::from(present & LAYER_EDGES != 0) + usize::from(present & LAYER_DISTANCE != 0);
+    let count =
+        1 + usize::from(present & LAYER_EDGES != 0) + usize::from(present & LAYER_DISTANCE != 0);
     if present & LAYER_GREY == 0 || bytes.len() != FRAME_HEADER_LEN + count * n {
         return None;
     }
     let mut layers = bytes[FRAME_HEADER_LEN..].chunks_exact(n.max(1));
-    let mut plane = || Plane::from_vec(w, h, layers.next().map_or_else(Vec::new, <[u8]>::to_vec)).ok();
+    let mut plane =
+        || Plane::from_vec(w, h, layers.next().map_or_else(Vec::new, <[u8]>::to_vec)).ok();
     let grey = plane()?;
-    let edges = if present & LAYER_EDGES != 0 { Some(plane()?) } else { None };
-    let distance = if present & LAYER_DISTANCE != 0 { Some(plane()?) } else { None };
+    let edges = if present & LAYER_EDGES != 0 {
+        Some(plane()?)
+    } else {
+        None
+    };
+    let distance = if present & LAYER_DISTANCE != 0 {
+        Some(plane()?)
+    } else {
+        None
+    };
     Some(DecodedFrame {
         frame,
         kind: header[1],
