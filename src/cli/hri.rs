@@ -189,7 +189,7 @@ fn link_name(out: &HriFrame) -> &'static str {
 /// the 32-bit wrap. A step backwards or of more than 10 s is a new sender (a re-lock: its
 /// timestamps start anywhere) and counts as one nominal frame, so the clock only moves
 /// forward and the link-loss fall is never frozen.
-struct RtpClock {
+pub(super) struct RtpClock {
     last: Option<u32>,
     ticks: u64,
     nominal: u64,
@@ -198,7 +198,7 @@ struct RtpClock {
 impl RtpClock {
     const MAX_STEP: u32 = 10 * 90_000;
 
-    fn new(fps: f32) -> Self {
+    pub(super) fn new(fps: f32) -> Self {
         let nominal = u64::from(wavegate::teleop::frame_period_ticks(f64::from(fps)));
         RtpClock {
             last: None,
@@ -207,7 +207,7 @@ impl RtpClock {
         }
     }
 
-    fn time(&mut self, timestamp: u32) -> Duration {
+    pub(super) fn time(&mut self, timestamp: u32) -> Duration {
         if let Some(last) = self.last {
             let step = timestamp.wrapping_sub(last);
             self.ticks += if step <= Self::MAX_STEP {

@@ -272,7 +272,7 @@ fn parse_loss(text: &str) -> Result<f64, String> {
     Ok(value)
 }
 
-fn parse_address(text: &str) -> Result<SocketAddr, String> {
+pub(super) fn parse_address(text: &str) -> Result<SocketAddr, String> {
     wavegate::teleop::resolve_address(text).map_err(|e| e.to_string())
 }
 
@@ -280,7 +280,7 @@ fn parse_sampling(text: &str) -> Result<Sampling, String> {
     text.parse().map_err(|e: wavegate::Error| e.to_string())
 }
 
-fn parse_size(text: &str) -> Result<Geometry, String> {
+pub(super) fn parse_size(text: &str) -> Result<Geometry, String> {
     let bad = || format!("expected WIDTHxHEIGHT with even sides, like 352x288, got {text:?}");
     let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let (w, h) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);

@@ -214,7 +214,8 @@ pub struct HriFrame {
 /// per-frame buffer (a frame allocates little once warmed up).
 #[derive(Debug)]
 pub struct Hri {
-    checkpoint: Checkpoint,
+    /// `None`: no gallery, so nobody is identified and no face is searched for.
+    checkpoint: Option<Checkpoint>,
     step: ObstacleStep,
     options: HriOptions,
     edge_ws: WaveletEdgeWorkspace,
@@ -247,6 +248,27 @@ impl Hri {
                 images: AcquisitionMode::Frame.to_string(),
             });
         }
+        Self::prepare(Some(checkpoint), footprint, width, height, options)
+    }
+
+    /// The loop without a gallery: obstacles and force only (no face is searched for and
+    /// nobody is identified), for a robot whose operator needs no identification.
+    pub fn without_gallery(
+        footprint: &Footprint,
+        width: usize,
+        height: usize,
+        options: &HriOptions,
+    ) -> Result<Self> {
+        Self::prepare(None, footprint, width, height, options)
+    }
+
+    fn prepare(
+        checkpoint: Option<Checkpoint>,
+        footprint: &Footprint,
+        width: usize,
+        height: usize,
+        options: &HriOptions,
+    ) -> Result<Self> {
         if !(options.frame_interval.is_finite() && options.frame_interval > 0.0) {
             return Err(Error::Parameter {
                 name: "frame interval",
@@ -271,9 +293,9 @@ impl Hri {
         })
     }
 
-    /// The checkpoint (gallery, audit log path).
-    pub fn checkpoint(&self) -> &Checkpoint {
-        &self.checkpoint
+    /// The checkpoint (gallery, audit log path); `None` without a gallery.
+    pub fn checkpoint(&self) -> Option<&Checkpoint> {
+        self.checkpoint.as_ref()
     }
 
     /// The prepared obstacle step (robot, footprint, force law).
@@ -294,6 +316,12 @@ impl Hri {
     /// The obstacle mask of the last frame (0/255).
     pub fn obstacle_mask(&self) -> &Plane<u8> {
         self.obstacle_ws.image_mask()
+    }
+
+    /// The distance field of the last frame that arrived (on the obstacle grid: the image's
+    /// pixels, as the loop has no floor map).
+    pub fn distance_field(&self) -> &crate::robot::DistanceField {
+        self.obstacle_ws.field()
     }
 
     /// Back to rest: forgets the smoothed identity and force (after a pause in the stream).
@@ -333,7 +361,7 @@ impl Hri {
             smoothed.axes,
         );
 
-        let seen = if arrived {
+        let seen = if arrived && self.checkpoint.is_some() {
             self.identify(frame, info.index)?
         } else {
             Seen {
@@ -385,9 +413,10 @@ impl Hri {
         self.source.clear();
         let _ = write!(self.source, "hri frame {index}");
         let probe = Probe::frame(frame, &self.source);
-        let raw = self
-            .checkpoint
-            .identify_unrecorded(&probe, NonZeroUsize::MIN)?;
+        let Some(checkpoint) = self.checkpoint.as_mut() else {
+            return Err(Error::Internal("identify without a gallery".into()));
+        };
+        let raw = checkpoint.identify_unrecorded(&probe, NonZeroUsize::MIN)?;
         // Only a match that passes the threshold votes: the nearest enrolled person of a
         // stranger's face is not a sighting of them.
         let vote = raw.identified().map(|c| Vote {
@@ -397,7 +426,9 @@ impl Hri {
         self.identity.update(Observation { best: vote });
         let person = self.person();
         let acted_on = smoothed_outcome(&raw, person.as_ref());
-        self.checkpoint.record_identify(&probe, &acted_on)?;
+        if let Some(checkpoint) = self.checkpoint.as_mut() {
+            checkpoint.record_identify(&probe, &acted_on)?;
+        }
         let own = FrameIdentity {
             decision: raw.decision,
             staff_id: raw.identified().map(|c| c.staff_id.clone()),
@@ -414,9 +445,9 @@ impl Hri {
 
     /// Who stands in front by the smoothed answer over the window.
     fn person(&self) -> Option<Person> {
+        let checkpoint = self.checkpoint.as_ref()?;
         self.identity.answer().map(|s| Person {
-            name: self
-                .checkpoint
+            name: checkpoint
                 .gallery()
                 .staff(&s.staff_id)
                 .map_or_else(String::new, |r| r.name.clone()),

@@ -6,7 +6,7 @@
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::plane::Plane;
 use crate::predict::Predictor;
@@ -28,11 +28,27 @@ pub struct LiveFrame {
     pub on_time: bool,
     /// Time the receiver spent predicting and concealing it.
     pub step: Duration,
+    /// When the frame's last packet came (`None` for a predicted frame).
+    pub arrived: Option<Instant>,
+    /// Added latency: from the frame's last packet in to the frame ready to show (`None`
+    /// for a predicted frame).
+    pub latency: Option<Duration>,
     /// Frames shown since the previous one handed out that the consumer never took (it was
     /// busy): 0 when it keeps up.
     pub missed: u64,
     /// The picture.
     pub frame: Plane<u8>,
+}
+
+/// What [`BackgroundReceiver::next_frame_until`] got.
+#[derive(Debug)]
+pub enum Wait {
+    /// The newest frame not yet taken.
+    Frame(LiveFrame),
+    /// The time given ran out first.
+    TimedOut,
+    /// The stream ended and every frame was taken.
+    Ended,
 }
 
 /// What the receiving thread leaves for the consumer.
@@ -115,6 +131,8 @@ impl BackgroundReceiver {
                             kind: s.shown.kind,
                             on_time: s.on_time,
                             step: s.shown.step,
+                            arrived: s.shown.arrived,
+                            latency: s.latency,
                             missed: 0,
                             frame: s.shown.frame.clone(),
                         },
@@ -162,11 +180,23 @@ impl BackgroundReceiver {
     /// Waits for the newest frame not yet taken; `None` once the stream has ended (no packet
     /// for the idle time) and every frame was taken, or the receiver's error once.
     pub fn next_frame(&self) -> Result<Option<LiveFrame>> {
+        loop {
+            match self.next_frame_until(None)? {
+                Wait::Frame(frame) => return Ok(Some(frame)),
+                Wait::Ended => return Ok(None),
+                Wait::TimedOut => {}
+            }
+        }
+    }
+
+    /// As [`BackgroundReceiver::next_frame`], but gives up at `until` (`None`: never), so
+    /// that a consumer can also watch for its own stop.
+    pub fn next_frame_until(&self, until: Option<Instant>) -> Result<Wait> {
         let mut mailbox = lock(&self.shared);
         loop {
             if let Some(mut frame) = mailbox.newest.take() {
                 frame.missed = std::mem::take(&mut mailbox.missed);
-                return Ok(Some(frame));
+                return Ok(Wait::Frame(frame));
             }
             match mailbox.ended.take() {
                 Some(Err(e)) => {
@@ -175,15 +205,27 @@ impl BackgroundReceiver {
                 }
                 Some(Ok(())) => {
                     mailbox.ended = Some(Ok(()));
-                    return Ok(None);
+                    return Ok(Wait::Ended);
                 }
                 None => {}
             }
-            mailbox = self
-                .shared
-                .1
-                .wait(mailbox)
-                .unwrap_or_else(|e| e.into_inner());
+            mailbox = match until {
+                None => self
+                    .shared
+                    .1
+                    .wait(mailbox)
+                    .unwrap_or_else(|e| e.into_inner()),
+                Some(until) => {
+                    let Some(left) = until.checked_duration_since(Instant::now()) else {
+                        return Ok(Wait::TimedOut);
+                    };
+                    self.shared
+                        .1
+                        .wait_timeout(mailbox, left)
+                        .unwrap_or_else(|e| e.into_inner())
+                        .0
+                }
+            };
         }
     }
 }

@@ -30,7 +30,7 @@ pub mod sdp;
 pub mod sender;
 pub mod view;
 
-pub use background::{BackgroundReceiver, LiveFrame};
+pub use background::{BackgroundReceiver, LiveFrame, Wait};
 pub use conceal::{ConcealOptions, ConcealReport, Fill, conceal_into};
 pub use jitter::{
     FrameKind, JitterBuffer, JitterOptions, MaxSize, PacketCounts, Playout, Refusal,
