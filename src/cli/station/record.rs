@@ -1506,4 +1506,90 @@ pub(crate) mod tests {
             "data": BASE64.encode([0u8; 3])});
         assert!(decode_image(&serde_json::to_vec(&short).expect("json")).is_err());
     }
+
+    /// Ten minutes of CIF at 30 fps (18,000 frames), recorded at 10× the pace and read back
+    /// end to end; prints the caller's cost per frame, the file's size and the times. By
+    /// hand (`WAVEGATE_RECORD_DIR` names where the 2.5 GB file goes; default the temp dir):
+    /// `cargo test --bin wavegate ten_minutes -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "writes 2.5 GB; run by hand"]
+    fn ten_minutes_of_cif_record_and_read_back() {
+        let frames = 18_000u64;
+        let dir = match std::env::var_os("WAVEGATE_RECORD_DIR") {
+            Some(d) => tempfile::tempdir_in(d),
+            None => tempfile::tempdir(),
+        }
+        .expect("tempdir");
+        let path = dir.path().join("ten-minutes.mcap");
+        let pictures: Vec<Plane<u8>> = (0..30).map(|n| grey(n, 352, 288)).collect();
+        let states: Vec<StationFrame> = (0..30).map(state).collect();
+        let recorder = Recorder::create(&path, &hello()).expect("create");
+        let start = std::time::Instant::now();
+        let mut costs = Vec::with_capacity(frames as usize);
+        for n in 0..frames {
+            // 300 frames a second: ten times the stream's pace.
+            let due = Duration::from_micros(n * 3_333);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+            let k = (n % 30) as usize;
+            let mut s = states[k].clone();
+            s.hri.frame = n;
+            let t0 = std::time::Instant::now();
+            recorder.frame(at(n * 33), &pictures[k], &s);
+            recorder.command(at(n * 33 + 1), &command(n));
+            costs.push(t0.elapsed());
+        }
+        let summary = recorder.finish().expect("finish");
+        let written = start.elapsed();
+        costs.sort();
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let mean = costs.iter().map(|d| ms(*d)).sum::<f64>() / costs.len() as f64;
+        eprintln!(
+            "caller per frame (frame + command): mean {mean:.4} ms, median {:.4} ms, p99 {:.4} \
+             ms, max {:.4} ms",
+            ms(costs[costs.len() / 2]),
+            ms(costs[costs.len() * 99 / 100]),
+            ms(costs[costs.len() - 1])
+        );
+        eprintln!(
+            "{} frames, {} bytes ({:.1} MB), written in {:.1} s, dropped {}",
+            summary.frames,
+            summary.bytes,
+            summary.bytes as f64 / 1e6,
+            written.as_secs_f64(),
+            summary.dropped
+        );
+        assert_eq!(summary.dropped, 0);
+        assert_eq!(summary.frames, frames);
+        let t0 = std::time::Instant::now();
+        let mut recording = Recording::open(&path).expect("open");
+        let (mut images, mut states_read, mut commands, mut last) = (0u64, 0u64, 0u64, 0u64);
+        recording
+            .read(&Topic::ALL, |m| {
+                assert!(m.log_time >= last);
+                last = m.log_time;
+                match m.topic {
+                    Topic::Image => {
+                        let picture = decode_image(m.data)?;
+                        assert_eq!(picture, pictures[(images % 30) as usize]);
+                        images += 1;
+                    }
+                    Topic::State => {
+                        let v: Value = serde_json::from_slice(m.data)?;
+                        assert_eq!(v["frame"], states_read);
+                        states_read += 1;
+                    }
+                    Topic::Command => commands += 1,
+                    _ => {}
+                }
+                Ok(Flow::Continue)
+            })
+            .expect("the whole file");
+        eprintln!(
+            "read back and decoded every frame in {:.1} s",
+            t0.elapsed().as_secs_f64()
+        );
+        assert_eq!((images, states_read, commands), (frames, frames, frames));
+    }
 }
