@@ -26,6 +26,7 @@ pub mod out;
 mod picture;
 mod predict;
 mod progress;
+mod station;
 mod teleop;
 mod verify;
 mod wavelet;
