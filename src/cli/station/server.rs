@@ -677,6 +677,10 @@ fn end_page(page: &Arc<Page>, shared: &Shared) {
 }
 
 #[cfg(test)]
+#[path = "../../../tests/it/browser.rs"]
+mod browser;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use std::net::Ipv4Addr;
@@ -976,5 +980,372 @@ mod tests {
         assert!(!same_origin(Some("http://127.0.0.1:8080"), None));
         assert!(!same_origin(Some("null"), Some("127.0.0.1:8080")));
         assert!(!same_origin(Some("http://"), Some("")));
+    }
+}
+
+/// The page in a real headless Chromium, against the server alone (synthetic frames).
+#[cfg(test)]
+mod in_chromium {
+    use super::browser::{ARROW_UP, Browser, MOD_SHIFT, Page, SHIFT};
+    use super::tests::hello;
+    use super::*;
+    use serde_json::{Value, json};
+    use std::net::Ipv4Addr;
+    use std::time::{Instant, SystemTime, UNIX_EPOCH};
+    use wavegate::plane::Plane;
+    use wavegate::station::wire::{FrameLayers, encode_frame};
+    use wavegate::teleop::FrameKind;
+
+    const W: usize = 64;
+    const H: usize = 48;
+    const EDGE_X: usize = 20;
+
+    fn unix_ms() -> f64 {
+        SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64() * 1e3)
+    }
+
+    fn grey_at(x: usize, y: usize) -> u8 {
+        ((x * 7 + y * 13) % 256) as u8
+    }
+
+    /// A frame message: a known pattern, an edge column, its distance ramp.
+    fn frame_message(frame: u64, w: usize, h: usize, arrived: f64) -> Arc<[u8]> {
+        let grey = Plane::from_fn(w, h, grey_at);
+        let edges = Plane::from_fn(w, h, |x, _| if x == EDGE_X { 255 } else { 0 });
+        let distance = Plane::from_fn(w, h, |x, _| (x.abs_diff(EDGE_X) * 25).min(255) as u8);
+        let mut out = Vec::new();
+        encode_frame(
+            &FrameLayers {
+                frame,
+                kind: FrameKind::Real,
+                arrived_unix_ms: arrived,
+                grey: &grey,
+                edges: Some(&edges),
+                distance: Some(&distance),
+            },
+            &mut out,
+        )
+        .expect("a small frame");
+        out.into()
+    }
+
+    /// A state message shaped like the station's (`StationFrame`).
+    fn state_message(frame: u64, arrived: f64) -> Arc<str> {
+        let footprint: Vec<Value> = (0..16)
+            .map(|i| {
+                let a = f64::from(i) / 16.0 * std::f64::consts::TAU;
+                json!({"x": 32.0 + 6.0 * a.cos(), "y": 40.0 + 6.0 * a.sin()})
+            })
+            .collect();
+        let state = json!({
+            "type": "state", "schema_version": 1, "frame": frame, "time": frame as f64 / 30.0,
+            "shown": "real", "concealed_lines": 0, "link": "up", "person": null,
+            "frame_identity": null, "faces_found": 1,
+            "face": {"x": 40, "y": 6, "width": 14, "height": 16, "score": 2.5},
+            "force": {"fx": 0.4, "fy": -0.1, "magnitude": 0.41, "axes": "image"},
+            "raw_force": {"fx": 0.4, "fy": -0.1, "magnitude": 0.41, "axes": "image"},
+            "clearance": 6.0, "units": "px", "nearest": {"x": 20.0, "y": 40.0}, "ms": 3.0,
+            "packets": {"received": 950, "late": 2, "dropped": 0, "lost": 50, "duplicates": 0,
+                        "relocks": 0, "resyncs": 0},
+            "frames": {"shown": frame, "real": frame, "concealed": 0, "predicted": 3,
+                       "skipped": 0},
+            "on_time": true, "added_latency_ms": 1.2, "arrived_unix_ms": arrived,
+            "scan": {},
+            "overlay": {"footprint": footprint, "centre": {"x": 32.0, "y": 40.0},
+                        "nearest": {"x": 20.0, "y": 40.0},
+                        "rays": [{"x": 20.0, "y": 40.0}, {"x": 32.0, "y": 10.0}],
+                        "force_tip": {"x": 44.0, "y": 37.0}},
+        });
+        Arc::from(state.to_string())
+    }
+
+    /// The base canvas's pixels, RGBA.
+    fn canvas(b: &mut Browser, page: &Page) -> Vec<u8> {
+        let v = b.eval(
+            page,
+            "(() => { const c = document.getElementById('view'); \
+             return Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data); })()",
+        );
+        v.as_array()
+            .expect("an array of pixel values")
+            .iter()
+            .map(|x| x.as_u64().unwrap_or(999) as u8)
+            .collect()
+    }
+
+    /// Pixels of the vector overlay canvas that are not transparent.
+    fn vector_pixels(b: &mut Browser, page: &Page) -> u64 {
+        b.eval(
+            page,
+            "(() => { const c = document.getElementById('vectors'); \
+             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; \
+             let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i]) n++; return n; })()",
+        )
+        .as_u64()
+        .expect("a count")
+    }
+
+    const ALL_OFF: &str = "wavegate.setOverlays({edges: false, distance: false, nearest: false, \
+                           rays: false, force: false, footprint: false, face: false})";
+
+    /// The next input event, skipping paint reports.
+    fn next_input(rx: &Receiver<PageEvent>) -> (OperatorInput, f64) {
+        loop {
+            match rx.recv_timeout(Duration::from_secs(10)) {
+                Ok(PageEvent::Input { input, .. }) => return (input, unix_ms()),
+                Ok(PageEvent::Painted { .. }) => {}
+                Ok(e) => panic!("expected an input, got {e:?}"),
+                Err(_) => panic!("no input from the page in 10 s"),
+            }
+        }
+    }
+
+    fn percentile(sorted: &[f64], p: f64) -> f64 {
+        if sorted.is_empty() {
+            return f64::NAN;
+        }
+        sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+    }
+
+    fn start_page(b: &mut Browser, hello: Hello) -> (PageServer, Receiver<PageEvent>, Page) {
+        let (server, rx) = PageServer::spawn(SocketAddr::from((Ipv4Addr::LOCALHOST, 0)), hello)
+            .expect("a free port");
+        let page = b.new_page();
+        b.navigate(&page, &format!("http://{}/", server.local_addr()));
+        match rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(PageEvent::Connected { .. }) => {}
+            other => panic!(
+                "the page did not connect: {other:?}; console: {:?}",
+                b.console()
+            ),
+        }
+        b.wait_for(&page, "window.wavegate && wavegate.hello !== null");
+        (server, rx, page)
+    }
+
+    #[test]
+    fn the_page_shows_the_frame_drives_on_shift_and_stops_when_closed() {
+        let mut b = Browser::launch();
+        let (server, rx, page) = start_page(&mut b, hello());
+        let port = server.local_addr().port();
+
+        server.publish_frame(
+            state_message(1, unix_ms()),
+            frame_message(1, W, H, unix_ms()),
+        );
+        b.wait_for(&page, "wavegate.lastFrame === 1");
+        // (The page also sends its initial input, enable false, on connecting.)
+        loop {
+            match rx.recv_timeout(Duration::from_secs(10)) {
+                Ok(PageEvent::Painted { frame: 1, .. }) => break,
+                Ok(PageEvent::Input { input, .. }) => assert!(!input.enable, "{input:?}"),
+                other => panic!("expected the page to report painting frame 1: {other:?}"),
+            }
+        }
+
+        // Overlays off: the canvas is the frame, exactly (every pixel).
+        b.eval(&page, ALL_OFF);
+        let px = canvas(&mut b, &page);
+        assert_eq!(px.len(), W * H * 4, "the canvas has the frame's size");
+        for y in 0..H {
+            for x in 0..W {
+                let g = grey_at(x, y);
+                let at = (y * W + x) * 4;
+                assert_eq!(&px[at..at + 4], &[g, g, g, 255], "pixel ({x}, {y})");
+            }
+        }
+        assert_eq!(vector_pixels(&mut b, &page), 0, "no vector overlay drawn");
+
+        // The edge layer paints its column red and nothing else.
+        b.eval(&page, "wavegate.setOverlays({edges: true})");
+        let px = canvas(&mut b, &page);
+        for y in 0..H {
+            for x in 0..W {
+                let at = (y * W + x) * 4;
+                let g = grey_at(x, y);
+                let want = if x == EDGE_X {
+                    [255, 0, 0, 255]
+                } else {
+                    [g, g, g, 255]
+                };
+                assert_eq!(px[at..at + 4], want, "edges overlay at ({x}, {y})");
+            }
+        }
+        // The distance field tints what lies within d0, and only that.
+        b.eval(
+            &page,
+            "wavegate.setOverlays({edges: false, distance: true})",
+        );
+        let px = canvas(&mut b, &page);
+        let tinted = (0..W * H)
+            .filter(|i| {
+                let (x, y) = (i % W, i / W);
+                let g = grey_at(x, y);
+                px[i * 4..i * 4 + 3] != [g, g, g]
+            })
+            .count();
+        let within = (0..W).filter(|x| x.abs_diff(EDGE_X) * 25 < 255).count() * H;
+        assert!(
+            tinted > within / 2 && tinted <= within,
+            "{tinted} tinted, {within} near"
+        );
+        b.eval(
+            &page,
+            "wavegate.setOverlays({distance: false, force: true, face: true})",
+        );
+        assert!(
+            vector_pixels(&mut b, &page) > 50,
+            "the force and face overlays drawn"
+        );
+        assert_eq!(
+            b.eval(&page, "document.getElementById('badge').textContent"),
+            "REAL"
+        );
+
+        // Shift held and the up arrow: driving forward; the key → event time is measured.
+        b.key(&page, "keyDown", SHIFT, MOD_SHIFT);
+        let (input, _) = loop {
+            let i = next_input(&rx);
+            if i.0.enable {
+                break i;
+            }
+        };
+        assert_eq!(input.linear, 0.0, "{input:?}");
+        let mut key_to_event = Vec::new();
+        let mut page_to_event = Vec::new();
+        for _ in 0..20 {
+            let sent = unix_ms();
+            b.key(&page, "keyDown", ARROW_UP, MOD_SHIFT);
+            let (input, got) = loop {
+                let (i, got) = next_input(&rx);
+                if i.linear > 0.0 {
+                    break (i, got);
+                }
+            };
+            assert!(input.enable, "{input:?}");
+            assert_eq!(input.linear, 0.5, "forward at max_linear");
+            key_to_event.push(got - sent);
+            page_to_event.push(got - input.t);
+            b.key(&page, "keyUp", ARROW_UP, MOD_SHIFT);
+            while next_input(&rx).0.linear != 0.0 {}
+        }
+        // Releasing Shift: enable false.
+        b.key(&page, "keyDown", ARROW_UP, MOD_SHIFT);
+        while next_input(&rx).0.linear <= 0.0 {}
+        b.key(&page, "keyUp", SHIFT, 0);
+        let (input, _) = loop {
+            let i = next_input(&rx);
+            if !i.0.enable {
+                break i;
+            }
+        };
+        assert_eq!((input.linear, input.angular), (0.0, 0.0), "{input:?}");
+        b.key(&page, "keyUp", ARROW_UP, 0);
+
+        // Every request stayed on the station's address.
+        let urls = b.request_urls();
+        for want in ["/", "/station.js", "/station.css"] {
+            let url = format!("http://127.0.0.1:{port}{want}");
+            assert!(urls.contains(&url), "{url} not requested: {urls:?}");
+        }
+        assert!(
+            urls.contains(&format!("ws://127.0.0.1:{port}/ws")),
+            "{urls:?}"
+        );
+        for url in &urls {
+            let here = url.starts_with(&format!("http://127.0.0.1:{port}/"))
+                || url.starts_with(&format!("ws://127.0.0.1:{port}/"))
+                || url.starts_with("data:")
+                || url == "about:blank";
+            assert!(here, "a request left the station: {url}");
+        }
+
+        // Closing the page: Closed.
+        b.close(&page);
+        loop {
+            match rx.recv_timeout(Duration::from_secs(10)) {
+                Ok(PageEvent::Closed { .. }) => break,
+                Ok(_) => {}
+                Err(_) => panic!("no Closed event after the page closed"),
+            }
+        }
+        key_to_event.sort_by(f64::total_cmp);
+        page_to_event.sort_by(f64::total_cmp);
+        eprintln!(
+            "key press (DevTools dispatch) -> PageEvent::Input: median {:.2} ms, max {:.2} ms; \
+             page's read time -> PageEvent::Input: median {:.2} ms, max {:.2} ms ({} presses)",
+            percentile(&key_to_event, 0.5),
+            percentile(&key_to_event, 1.0),
+            percentile(&page_to_event, 0.5),
+            percentile(&page_to_event, 1.0),
+            key_to_event.len()
+        );
+    }
+
+    #[test]
+    fn a_page_of_another_origin_cannot_open_the_socket() {
+        let mut b = Browser::launch();
+        let (station, station_rx) =
+            PageServer::spawn(SocketAddr::from((Ipv4Addr::LOCALHOST, 0)), hello())
+                .expect("a free port");
+        // Another site the operator has open: here another server on another port.
+        let (_other, _other_rx, page) = start_page(&mut b, hello());
+        let script = format!(
+            "new Promise((done) => {{ const s = new WebSocket('ws://{}/ws'); \
+             s.onopen = () => done('open'); s.onerror = () => done('refused'); }})",
+            station.local_addr()
+        );
+        assert_eq!(b.eval(&page, &script), "refused");
+        assert!(
+            station_rx.try_recv().is_err(),
+            "the station saw a page connect"
+        );
+        assert_eq!(station.pages(), 0);
+    }
+
+    /// Measures (does not assert) the paint latency: the frame's arrival time in its header
+    /// to the page's `painted` time, over 300 CIF frames at 30 fps.
+    #[test]
+    fn paint_latency_is_measured_over_300_cif_frames() {
+        let mut b = Browser::launch();
+        let mut h = hello();
+        (h.width, h.height) = (352, 288);
+        let (server, rx, page) = start_page(&mut b, h);
+        let start = Instant::now();
+        let mut arrived = Vec::new();
+        for n in 0..300u64 {
+            let due = Duration::from_secs_f64(n as f64 / 30.0);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+            let t = unix_ms();
+            arrived.push(t);
+            server.publish_frame(state_message(n, t), frame_message(n, 352, 288, t));
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        let mut latency = Vec::new();
+        while let Ok(e) = rx.try_recv() {
+            if let PageEvent::Painted { frame, t, .. } = e
+                && let Some(a) = arrived.get(frame as usize)
+            {
+                latency.push(t - a);
+            }
+        }
+        let painted = b.eval(&page, "wavegate.framesPainted");
+        assert!(
+            !latency.is_empty(),
+            "no paint reported; console {:?}",
+            b.console()
+        );
+        latency.sort_by(f64::total_cmp);
+        eprintln!(
+            "paint latency (publish -> painted in Chromium, CIF, 3 layers): median {:.2} ms, \
+             p99 {:.2} ms, max {:.2} ms; frames painted {painted} / 300",
+            percentile(&latency, 0.5),
+            percentile(&latency, 0.99),
+            percentile(&latency, 1.0),
+        );
     }
 }
