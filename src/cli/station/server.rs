@@ -377,6 +377,16 @@ fn respond_error(stream: &mut TcpStream, status: &str, extra: &str) {
         "text/plain; charset=utf-8",
         body.as_bytes(),
     );
+    // Closing with unread input makes the kernel reset the connection, which can discard
+    // the answer before the client reads it: read (a little of) what it still sends.
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(100)));
+    let mut sink = [0u8; 4096];
+    for _ in 0..16 {
+        match stream.read(&mut sink) {
+            Ok(0) | Err(_) => break,
+            Ok(_) => {}
+        }
+    }
 }
 
 /// The page may talk only to its own server, and may not be framed by another site.
@@ -986,7 +996,7 @@ mod tests {
 /// The page in a real headless Chromium, against the server alone (synthetic frames).
 #[cfg(test)]
 mod in_chromium {
-    use super::browser::{ARROW_UP, Browser, MOD_SHIFT, Page, SHIFT};
+    use super::browser::{ARROW_UP, Browser, MOD_SHIFT, Page, SHIFT, SPACE};
     use super::tests::hello;
     use super::*;
     use serde_json::{Value, json};
@@ -1231,6 +1241,21 @@ mod in_chromium {
             b.key(&page, "keyUp", ARROW_UP, MOD_SHIFT);
             while next_input(&rx).0.linear != 0.0 {}
         }
+        // Space stops at once, Shift still held; the heartbeat does not re-enable.
+        b.key(&page, "keyDown", SPACE, MOD_SHIFT);
+        let (input, _) = next_input(&rx);
+        assert!(!input.enable, "space: {input:?}");
+        b.key(&page, "keyUp", SPACE, MOD_SHIFT);
+        b.key(&page, "keyUp", SHIFT, 0);
+        b.key(&page, "keyDown", SHIFT, MOD_SHIFT);
+        while !next_input(&rx).0.enable {}
+        // Leaving the page (blur) releases the controls.
+        b.eval(&page, "window.dispatchEvent(new Event('blur'))");
+        while next_input(&rx).0.enable {}
+        b.key(&page, "keyUp", SHIFT, 0);
+        b.key(&page, "keyDown", SHIFT, MOD_SHIFT);
+        while !next_input(&rx).0.enable {}
+
         // Releasing Shift: enable false.
         b.key(&page, "keyDown", ARROW_UP, MOD_SHIFT);
         while next_input(&rx).0.linear <= 0.0 {}
@@ -1303,6 +1328,61 @@ mod in_chromium {
             "the station saw a page connect"
         );
         assert_eq!(station.pages(), 0);
+    }
+
+    #[test]
+    fn a_replay_page_sends_nothing() {
+        let mut b = Browser::launch();
+        let mut h = hello();
+        (h.mode, h.commands) = ("replay".into(), false);
+        let (_server, rx, page) = start_page(&mut b, h);
+        b.key(&page, "keyDown", SHIFT, MOD_SHIFT);
+        b.key(&page, "keyDown", ARROW_UP, MOD_SHIFT);
+        // The key handlers have run when dispatchKeyEvent answers; they would have sent.
+        assert_eq!(b.eval(&page, "wavegate.inputsSent"), 0);
+        assert_eq!(
+            b.eval(&page, "document.getElementById('mode').textContent"),
+            "REPLAY"
+        );
+        assert!(
+            !rx.try_iter().any(|e| matches!(e, PageEvent::Input { .. })),
+            "a replay page sent an input"
+        );
+    }
+
+    #[test]
+    fn a_gamepad_drives_with_rb_held_and_rumbles_with_the_force() {
+        let mut b = Browser::launch();
+        let (server, rx, page) = start_page(&mut b, hello());
+        // A stand-in gamepad: stick pushed fully forward and half left, RB (5) held.
+        b.eval(
+            &page,
+            "window.rumbles = []; const pad = { connected: true, axes: [-0.5, -1, 0, 0], \
+             buttons: Array.from({length: 16}, (_, i) => ({pressed: i === 5, value: 0})), \
+             vibrationActuator: { playEffect: (kind, p) => { \
+               window.rumbles.push([kind, p.strongMagnitude]); return Promise.resolve('ok'); } } }; \
+             navigator.getGamepads = () => [pad]; window.pad = pad; true",
+        );
+        let (input, _) = loop {
+            let i = next_input(&rx);
+            if i.0.enable {
+                break i;
+            }
+        };
+        assert_eq!((input.linear, input.angular), (0.5, 0.5), "{input:?}");
+        server.publish_frame(
+            state_message(1, unix_ms()),
+            frame_message(1, W, H, unix_ms()),
+        );
+        let rumble = b.wait_for(&page, "window.rumbles.length && window.rumbles[0]");
+        assert_eq!(rumble[0], "dual-rumble");
+        assert!(
+            (rumble[1].as_f64().unwrap_or(0.0) - 0.41).abs() < 1e-6,
+            "{rumble}"
+        );
+        // RB released: stop.
+        b.eval(&page, "window.pad.buttons[5].pressed = false");
+        while next_input(&rx).0.enable {}
     }
 
     /// Measures (does not assert) the paint latency: the frame's arrival time in its header
