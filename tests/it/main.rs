@@ -1,5 +1,6 @@
 //! All integration tests in one binary (one link, one run); one module per area.
 
+mod browser;
 mod bsds;
 mod checkpoint;
 mod classical;

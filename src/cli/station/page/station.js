@@ -162,6 +162,8 @@
     if (view.width !== f.w || view.height !== f.h || !image) {
       view.width = f.w; view.height = f.h;
       image = vctx.createImageData(f.w, f.h);
+      // As wide as the column allows, but the whole frame within the window's height.
+      $('stack').style.width = `min(100%, calc((100vh - 150px) * ${f.w / f.h}))`;
     }
     const px = image.data, ov = W.overlays;
     const edges = ov.edges ? f.edges : null, dist = ov.distance ? f.distance : null;
