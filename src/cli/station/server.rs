@@ -517,6 +517,9 @@ fn run_page(stream: TcpStream, rest: Vec<u8>, shared: &Arc<Shared>) {
     let (Ok(write_side), Ok(handle)) = (stream.try_clone(), stream.try_clone()) else {
         return;
     };
+    if shared.stop.load(Ordering::SeqCst) {
+        return;
+    }
     let _ = stream.set_read_timeout(Some(PAGE_SILENT));
     let id = shared.next_page.fetch_add(1, Ordering::SeqCst);
     let hello = serde_json::to_string(&HelloMessage {
@@ -885,6 +888,25 @@ mod tests {
         ws.close(None).unwrap();
         assert_eq!(next_event(&rx), PageEvent::Closed { page });
         assert_eq!(server.pages(), 0);
+    }
+
+    #[test]
+    fn every_page_gets_every_text_and_the_newest_frame() {
+        let (server, rx) = start();
+        let mut a = connect(&server, None).expect("page a");
+        let mut b = connect(&server, None).expect("page b");
+        for _ in 0..2 {
+            assert!(matches!(next_event(&rx), PageEvent::Connected { .. }));
+        }
+        assert_eq!(server.pages(), 2);
+        server.publish_text(Arc::from(r#"{"type":"command","seq":1}"#));
+        server.publish_frame(Arc::from(r#"{"frame":9}"#), Arc::from(&[9u8][..]));
+        for ws in [&mut a, &mut b] {
+            assert_eq!(read_text(ws)["type"], "hello");
+            assert_eq!(read_text(ws)["seq"], 1);
+            assert_eq!(read_text(ws)["frame"], 9);
+            assert!(matches!(ws.read().expect("frame"), Message::Binary(b) if b[..] == [9]));
+        }
     }
 
     #[test]
