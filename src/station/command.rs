@@ -38,6 +38,8 @@ pub enum CommandReason {
     OperatorSilent,
     /// Stop: no frame arrived for the link timeout.
     LinkLost,
+    /// Stop: the driving page sent an input the station refused (a non-finite velocity).
+    InvalidInput,
     /// Stop: the station is shutting down (Ctrl-C, SIGTERM, end of stream).
     Shutdown,
     /// Stop: the robot's own watchdog (`teleop send --cmd-listen`): no command came for its

@@ -13,8 +13,17 @@
 //! They run on two threads in `wavegate station`, so that a frame step of 15 ms never
 //! delays an operator's command.
 
+pub mod assist;
 pub mod command;
+mod gate;
+mod watchdog;
 pub mod wire;
+
+pub use assist::{Assisted, shared_control};
+pub use gate::{CommandGate, GateCounts, GateOptions, RefusedInputs, StopCounts};
+pub use watchdog::{
+    CommandRefusal, MAX_COMMAND_BYTES, RefusalCounts, RobotWatchdog, WatchdogCounts,
+};
 
 use serde::Serialize;
 
