@@ -10,6 +10,7 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use wavegate::imageio::{Limits, read_grey_sequence, write_png_grey};
 use wavegate::predict::{Method, Predictor};
+use wavegate::station::WatchdogCounts;
 use wavegate::teleop::{
     ConcealOptions, DEFAULT_PACE, Fill, Geometry, JitterOptions, LineOrder, LossOptions, MaxSize,
     Playout, Receiver, ReceiverOptions, Relay, RelayOptions, Sampling, SenderOptions, ViewStats,
@@ -46,7 +47,29 @@ pub enum Command {
     4:2:0 is the default because a receiver without a session description cannot tell the \
     sampling from the packets and ours assume 4:2:0, and it is a quarter fewer bytes; choose \
     4:2:2 for ffmpeg and most RFC 4175 equipment (and for odd heights), with --sdp to tell \
-    the receiver."
+    the receiver.\n\n\
+    The stand-in robot (--cmd-listen ADDR:PORT): while it sends, a thread receives the \
+    operator's station's velocity commands on ADDR:PORT, one JSON object per UDP datagram \
+    of at most 1024 bytes: {\"schema_version\":1,\"seq\":42,\"time\":12.345,\"linear\":0.3,\
+    \"angular\":0.0,\"stop\":false,\"reason\":\"drive\",\"assist\":0.8,\"operator_seq\":311} \
+    (linear m/s forward, angular rad/s counter-clockwise, the robot's base frame of REP 103; \
+    time in seconds since the station started; reason drive, released, page-closed, \
+    operator-silent, link-lost, invalid-input or shutdown; assist the factor shared control \
+    applied; operator_seq the operator input it answers, or null). A datagram is obeyed when \
+    its schema_version is 1, its numbers are finite and its seq is above the last one \
+    obeyed (UDP reorders); a stop is obeyed as zero velocity whatever it carries. Others \
+    are refused: counted, one line on stderr for the first of each kind (too-long, \
+    not-json, schema, non-finite, stale), and in the summary. The watchdog: when the robot \
+    is moving (the last command obeyed was a drive with a nonzero velocity) and no command \
+    is obeyed for --cmd-timeout ms, it stops, once, until the next command.\n\n\
+    Output on stdout: with --cmd-listen, one JSON line per command obeyed, per watchdog \
+    stop and a last stop when sending ends: the datagram's fields after \
+    {\"type\":\"command\"} (a watchdog stop has reason watchdog, the last one shutdown; both \
+    carry the last seq obeyed, 0 if none, and the time in seconds since teleop send \
+    started). Then one summary: a text line, or with --json {\"type\":\"summary\",\"frames\":N,\
+    \"packets\":N,\"bytes\":N,\"late_frames\":N,\"seconds\":S} and, with --cmd-listen, \
+    \"commands\":{\"datagrams\":N,\"drives\":N,\"stops\":N,\"watchdog_stops\":N,\
+    \"refused\":{\"too_long\":N,\"not_json\":N,\"schema\":N,\"non_finite\":N,\"stale\":N}}."
 )]
 pub struct SendArgs {
     /// Directory of frames (PNG or PGM, name order).
@@ -81,6 +104,14 @@ pub struct SendArgs {
     /// Largest RTP packet in bytes (header included).
     #[arg(long, default_value_t = 1400)]
     pub mtu: usize,
+    /// Act as the robot: receive the station's command datagrams on ADDR:PORT while sending
+    /// and print each one obeyed (see below).
+    #[arg(long, value_name = "ADDR:PORT", value_parser = parse_address)]
+    pub cmd_listen: Option<SocketAddr>,
+    /// The robot's watchdog: stop when moving and no command came for this many ms.
+    #[arg(long, value_name = "MS", default_value_t = 300, requires = "cmd_listen",
+          value_parser = clap::value_parser!(u64).range(1..=60_000))]
+    pub cmd_timeout: u64,
 }
 
 /// Arguments of `wavegate teleop relay`.
@@ -345,8 +376,18 @@ fn run_send(args: SendArgs, json: bool) -> anyhow::Result<ExitCode> {
         std::fs::write(path, sdp.to_text())
             .with_context(|| format!("--sdp {}: cannot write the description", path.display()))?;
     }
-    let summary = send(&socket, args.to, &frames, &options)?;
-    let text = format!(
+    let robot = match args.cmd_listen {
+        Some(address) => Some(robot::Robot::start(
+            address,
+            Duration::from_millis(args.cmd_timeout),
+        )?),
+        None => None,
+    };
+    let sent = send(&socket, args.to, &frames, &options);
+    // The robot stops (and says so) whether or not the sending went well.
+    let commands = robot.map(robot::Robot::finish).transpose()?;
+    let summary = sent?;
+    let mut text = format!(
         "sent {} frames in {} packets ({} bytes) to {} in {:.2} s; {} frames started late",
         summary.frames,
         summary.packets,
@@ -355,8 +396,170 @@ fn run_send(args: SendArgs, json: bool) -> anyhow::Result<ExitCode> {
         summary.seconds,
         summary.late_frames
     );
-    emit(json, &summary, &text)?;
+    if let Some(c) = &commands {
+        let r = &c.refused;
+        text.push_str(&format!(
+            "; obeyed {} drives and {} stops, {} watchdog stops, refused {} of {} command \
+             datagrams (too-long {}, not-json {}, schema {}, non-finite {}, stale {})",
+            c.drives,
+            c.stops,
+            c.watchdog_stops,
+            r.total(),
+            c.datagrams,
+            r.too_long,
+            r.not_json,
+            r.schema,
+            r.non_finite,
+            r.stale
+        ));
+    }
+    let report = SendReport {
+        kind: "summary",
+        send: &summary,
+        commands,
+    };
+    emit(json, &report, &text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// `teleop send`'s summary under `--json`.
+#[derive(serde::Serialize)]
+struct SendReport<'a> {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    #[serde(flatten)]
+    send: &'a wavegate::teleop::SendSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    commands: Option<WatchdogCounts>,
+}
+
+/// The stand-in robot of `teleop send --cmd-listen`: a thread that obeys the station's
+/// command datagrams through [`RobotWatchdog`] and prints what it obeys.
+mod robot {
+    use std::collections::BTreeSet;
+    use std::io::ErrorKind;
+    use std::net::{SocketAddr, UdpSocket};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::thread::JoinHandle;
+    use std::time::{Duration, Instant};
+
+    use anyhow::Context;
+    use wavegate::station::command::CommandDatagram;
+    use wavegate::station::{RobotWatchdog, WatchdogCounts};
+    use wavegate::teleop::bind_udp;
+
+    /// How often the thread looks at the end flag when nothing else is due.
+    const POLL: Duration = Duration::from_millis(20);
+
+    /// The running robot thread.
+    pub struct Robot {
+        done: Arc<AtomicBool>,
+        thread: JoinHandle<anyhow::Result<WatchdogCounts>>,
+    }
+
+    impl Robot {
+        /// Binds `address` (a bad or taken address is an error before anything is sent)
+        /// and starts obeying commands.
+        pub fn start(address: SocketAddr, timeout: Duration) -> anyhow::Result<Robot> {
+            let watchdog = RobotWatchdog::new(timeout).context("--cmd-timeout")?;
+            let socket = bind_udp(address).context("--cmd-listen")?;
+            let done = Arc::new(AtomicBool::new(false));
+            let flag = Arc::clone(&done);
+            let start = Instant::now();
+            let thread = std::thread::Builder::new()
+                .name("robot".into())
+                .spawn(move || obey(&socket, watchdog, start, &flag))
+                .context("cannot start the robot thread")?;
+            Ok(Robot { done, thread })
+        }
+
+        /// Stops the thread (it prints the last stop) and returns its counts.
+        pub fn finish(self) -> anyhow::Result<WatchdogCounts> {
+            self.done.store(true, Ordering::Relaxed);
+            match self.thread.join() {
+                Ok(result) => result,
+                Err(_) => anyhow::bail!("the robot thread panicked (a bug in wavegate)"),
+            }
+        }
+    }
+
+    fn obey(
+        socket: &UdpSocket,
+        mut robot: RobotWatchdog,
+        start: Instant,
+        done: &AtomicBool,
+    ) -> anyhow::Result<WatchdogCounts> {
+        let address = socket
+            .local_addr()
+            .map_or_else(|_| "--cmd-listen".to_string(), |a| a.to_string());
+        // Room for any UDP datagram, so a long one is measured, not truncated to the limit.
+        let mut buffer = vec![0u8; 65_536];
+        let mut told = BTreeSet::new();
+        loop {
+            let now = start.elapsed();
+            if let Some(stop) = robot.tick(now) {
+                print(&stop)?;
+            }
+            if done.load(Ordering::Relaxed) {
+                break;
+            }
+            let wait = robot
+                .next_deadline()
+                .map_or(POLL, |due| due.saturating_sub(now))
+                .clamp(Duration::from_millis(1), POLL);
+            socket
+                .set_read_timeout(Some(wait))
+                .with_context(|| format!("{address}: cannot set a receive timeout"))?;
+            match socket.recv_from(&mut buffer) {
+                Ok((len, from)) => {
+                    let bytes = buffer.get(..len).unwrap_or_default();
+                    match robot.datagram(bytes, start.elapsed()) {
+                        Ok(command) => print(&command)?,
+                        Err(refusal) => {
+                            if told.insert(refusal.kind()) {
+                                eprintln!(
+                                    "wavegate: teleop send: refused a command datagram from \
+                                     {from}: {refusal} (further {} ones are only counted)",
+                                    refusal.kind()
+                                );
+                            }
+                        }
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock
+                            | ErrorKind::TimedOut
+                            | ErrorKind::Interrupted
+                            | ErrorKind::ConnectionRefused
+                            | ErrorKind::ConnectionReset
+                    ) => {}
+                Err(e) => {
+                    return Err(e).with_context(|| format!("{address}: cannot receive commands"));
+                }
+            }
+        }
+        print(&robot.shutdown(start.elapsed()))?;
+        Ok(robot.counts())
+    }
+
+    /// One command as a JSON line: `{"type":"command", ...}`.
+    fn print(command: &CommandDatagram) -> anyhow::Result<()> {
+        #[derive(serde::Serialize)]
+        struct Line<'a> {
+            #[serde(rename = "type")]
+            kind: &'static str,
+            #[serde(flatten)]
+            command: &'a CommandDatagram,
+        }
+        let line = Line {
+            kind: "command",
+            command,
+        };
+        super::emit(true, &line, "")
+    }
 }
 
 fn run_relay(args: RelayArgs, json: bool) -> anyhow::Result<ExitCode> {
