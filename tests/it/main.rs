@@ -11,6 +11,7 @@ mod metrics;
 mod predict;
 mod readme;
 mod robot;
+mod robot_cmd;
 mod scenes;
 mod shared;
 mod subspace;

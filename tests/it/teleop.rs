@@ -456,7 +456,7 @@ fn assert_json_error(out: &Output, must_name: &str) {
 
 /// Asserts exit 2, one line on stderr naming `must_name`, no panic.
 #[track_caller]
-fn assert_one_line_error(out: &Output, must_name: &str) {
+pub(crate) fn assert_one_line_error(out: &Output, must_name: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
