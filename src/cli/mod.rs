@@ -26,6 +26,7 @@ pub mod out;
 mod picture;
 mod predict;
 mod progress;
+mod replay;
 mod station;
 mod teleop;
 mod verify;
@@ -70,6 +71,8 @@ pub enum Command {
     Obstacles(obstacles::Args),
     /// The human-robot interaction loop: who stands in front, clearance and force, per frame.
     Hri(hri::Args),
+    /// Play a station's recording (MCAP) back into the operator's page.
+    Replay(replay::Args),
     /// Predict each frame of a sequence from the ones before it and score every predictor.
     Predict(predict::Args),
     /// The teleoperation video link: send, relay (lossy) and view (concealing) RTP video.
@@ -130,6 +133,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
         Command::Bench(BenchCommand::Detect(a)) => bench_detect::run(a, json),
         Command::Hri(a) => hri::run(a, json),
+        Command::Replay(a) => replay::run(a, json),
     }
 }
 

@@ -5,6 +5,6 @@
 #[allow(dead_code)]
 pub mod server;
 
-// `wavegate station` and `wavegate replay` use it (dead code until they are wired).
+// `wavegate replay` reads with it; `wavegate station` (not in this branch yet) writes with it.
 #[allow(dead_code)]
 pub mod record;
