@@ -1462,6 +1462,50 @@ pub(crate) mod tests {
         assert!(errors > 10, "only {errors} corruptions were noticed");
     }
 
+    /// PyPI's `mcap` (another implementation than ours) reads every channel of a recording:
+    /// `tests/mcap_check.py`. It fails, not skips, without Python's `mcap` (`pip install
+    /// mcap`; `.ci/run` installs it). `WAVEGATE_RECORD_KEEP=FILE` keeps the file written.
+    #[test]
+    fn python_mcap_reads_every_channel() {
+        use sha2::{Digest, Sha256};
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = match std::env::var_os("WAVEGATE_RECORD_KEEP") {
+            Some(p) => PathBuf::from(p),
+            None => dir.path().join("session.mcap"),
+        };
+        write_session(&path, 12, 352, 288);
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mcap_check.py");
+        let out = std::process::Command::new("python3")
+            .arg(&script)
+            .arg(&path)
+            .args(["--frames", "12", "--commands", "12"])
+            .output()
+            .expect("python3 runs (install Python 3 and `pip install mcap`)");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success(),
+            "tests/mcap_check.py failed (`pip install mcap` if it is missing): {stderr}"
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).expect("the script's JSON");
+        for topic in Topic::ALL {
+            let expected = if topic == Topic::Event { 1 } else { 12 };
+            assert_eq!(
+                v["channels"][topic.name()]["messages"],
+                expected,
+                "{topic:?}"
+            );
+            assert_eq!(v["channels"][topic.name()]["schema"], topic.schema_name());
+        }
+        let sha = |n| hex::encode(Sha256::digest(grey(n, 352, 288).data()));
+        assert_eq!(v["first_frame_sha256"], sha(0));
+        assert_eq!(v["last_frame_sha256"], sha(11));
+        assert_eq!(v["metadata"]["wavegate"]["mode"], "live");
+        assert_eq!(
+            v["metadata"]["wavegate"]["version"],
+            env!("CARGO_PKG_VERSION")
+        );
+    }
+
     #[test]
     fn an_unwritable_path_is_an_error_at_create() {
         let e = Recorder::create(Path::new("/nonexistent-dir/x.mcap"), &hello())
