@@ -168,12 +168,15 @@ pub fn run(args: Args, json: bool) -> Result<ExitCode> {
         outln!("{}", serde_json::to_string(&summary)?);
     } else {
         outln!(
-            "replay: {} frames, {} events, {} commands in {:.1} s ({:?})",
+            "replay: {} frames, {} person events, {} commands in {:.1} s, {}",
             summary.frames,
             summary.events,
             summary.commands,
             summary.played_s,
-            summary.ended
+            match summary.ended {
+                Ended::End => "played to the end",
+                Ended::Interrupted => "interrupted",
+            }
         );
     }
     Ok(ExitCode::SUCCESS)

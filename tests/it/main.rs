@@ -11,6 +11,7 @@ mod hri;
 mod metrics;
 mod predict;
 mod readme;
+mod record;
 mod robot;
 mod scenes;
 mod shared;
