@@ -71,6 +71,9 @@ pub enum Command {
     Obstacles(obstacles::Args),
     /// The human-robot interaction loop: who stands in front, clearance and force, per frame.
     Hri(hri::Args),
+    /// The operator's station: the robot's live video, obstacles, force and identity in a
+    /// browser page at --http; the operator's commands back to the robot; --record FILE.mcap.
+    Station(station::Args),
     /// Play a station's recording (MCAP) back into the operator's page.
     Replay(replay::Args),
     /// Predict each frame of a sequence from the ones before it and score every predictor.
@@ -133,6 +136,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::Match(a)) => bench_match::run(a, json),
         Command::Bench(BenchCommand::Detect(a)) => bench_detect::run(a, json),
         Command::Hri(a) => hri::run(a, json),
+        Command::Station(a) => station::run(a, json),
         Command::Replay(a) => replay::run(a, json),
     }
 }
@@ -149,6 +153,7 @@ pub fn check(cli: &Cli) -> anyhow::Result<()> {
         Command::Hri(a) => {
             hri::check(a)?;
         }
+        Command::Station(a) => station::check(a)?,
         _ => {}
     }
     Ok(())

@@ -16,6 +16,7 @@ mod robot;
 mod robot_cmd;
 mod scenes;
 mod shared;
+mod station;
 mod subspace;
 mod teleop;
 mod teleop_wire;
