@@ -57,7 +57,14 @@ impl Station {
     fn start(extra: &[&str]) -> Station {
         let listen = format!("127.0.0.1:{}", free_udp_port());
         let mut child = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-            .args(["--json", "station", "--listen", &listen, "--http", "127.0.0.1:0"])
+            .args([
+                "--json",
+                "station",
+                "--listen",
+                &listen,
+                "--http",
+                "127.0.0.1:0",
+            ])
             // The bundled Foreman frames are 128x96; the robot low in the middle, facing up.
             .args(["--robot", "64,80,8", "--heading", "90", "--deadline", "100"])
             .args(extra)
@@ -78,8 +85,16 @@ impl Station {
             .recv_timeout(Duration::from_secs(30))
             .expect("the station prints its ready line");
         let ready: serde_json::Value = serde_json::from_str(&ready).expect("a JSON ready line");
-        let http = ready["http"].as_str().expect("http").parse().expect("an address");
-        let listen = ready["listen"].as_str().expect("listen").parse().expect("an address");
+        let http = ready["http"]
+            .as_str()
+            .expect("http")
+            .parse()
+            .expect("an address");
+        let listen = ready["listen"]
+            .as_str()
+            .expect("listen")
+            .parse()
+            .expect("an address");
         Station {
             child,
             http,
@@ -284,10 +299,15 @@ fn the_page_gets_the_stream_and_drives_only_while_the_enable_is_held() {
             "frame {} is none of the frames sent",
             f.frame
         );
-        assert!(f.edges.is_some() && f.distance.is_some(), "a real frame's layers");
+        assert!(
+            f.edges.is_some() && f.distance.is_some(),
+            "a real frame's layers"
+        );
     }
     let state = &page.states[page.states.len() - 1];
-    for key in ["shown", "link", "force", "packets", "frames", "overlay", "scan"] {
+    for key in [
+        "shown", "link", "force", "packets", "frames", "overlay", "scan",
+    ] {
         assert!(!state[key].is_null(), "state without {key}: {state}");
     }
 
@@ -299,7 +319,10 @@ fn the_page_gets_the_stream_and_drives_only_while_the_enable_is_held() {
     page.hold(0.3, true, Duration::from_millis(500));
     let driving = robot.take(Duration::from_millis(50));
     assert!(driving.len() >= 3, "{driving:?}");
-    assert!(reasons(&driving).iter().all(|r| *r == "drive"), "{driving:?}");
+    assert!(
+        reasons(&driving).iter().all(|r| *r == "drive"),
+        "{driving:?}"
+    );
     let seqs: Vec<u64> = driving.iter().map(|d| d["seq"].as_u64().unwrap()).collect();
     assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "{seqs:?}");
     for d in &driving {
@@ -322,7 +345,10 @@ fn the_page_gets_the_stream_and_drives_only_while_the_enable_is_held() {
     let closing = robot.take(Duration::from_millis(400));
     let r = reasons(&closing);
     assert_eq!(r.last(), Some(&"page-closed"), "{closing:?}");
-    assert!(r[..r.len() - 1].iter().all(|r| *r == "drive"), "{closing:?}");
+    assert!(
+        r[..r.len() - 1].iter().all(|r| *r == "drive"),
+        "{closing:?}"
+    );
 
     let summary = station.terminate();
     assert_eq!(summary["stopped_by"], "signal");
@@ -343,7 +369,10 @@ fn a_lost_link_stops_the_robot_and_a_held_enable_does_not_restart_it() {
     // The enable pressed once frames come (pressed before, it would need a re-press).
     let waiting = Instant::now();
     while page.states.is_empty() {
-        assert!(waiting.elapsed() < Duration::from_secs(20), "no frame reached the page");
+        assert!(
+            waiting.elapsed() < Duration::from_secs(20),
+            "no frame reached the page"
+        );
         page.hold(0.0, false, Duration::from_millis(50));
     }
     let start = Instant::now();
@@ -380,13 +409,33 @@ fn a_lost_link_stops_the_robot_and_a_held_enable_does_not_restart_it() {
 fn bad_station_arguments_are_one_line_and_exit_2() {
     let robot = "--robot=64,80,8";
     for (args, flag) in [
-        (vec!["station", "--listen", "127.0.0.1:0", robot], "--heading"),
         (
-            vec!["station", "--listen", "127.0.0.1:0", robot, "--assist", "off", "--max-linear=-1"],
+            vec!["station", "--listen", "127.0.0.1:0", robot],
+            "--heading",
+        ),
+        (
+            vec![
+                "station",
+                "--listen",
+                "127.0.0.1:0",
+                robot,
+                "--assist",
+                "off",
+                "--max-linear=-1",
+            ],
             "--max-linear",
         ),
         (
-            vec!["station", "--listen", "127.0.0.1:0", robot, "--heading", "90", "--fps", "0"],
+            vec![
+                "station",
+                "--listen",
+                "127.0.0.1:0",
+                robot,
+                "--heading",
+                "90",
+                "--fps",
+                "0",
+            ],
             "--fps",
         ),
     ] {
@@ -400,7 +449,14 @@ fn bad_station_arguments_are_one_line_and_exit_2() {
     let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("a TCP port");
     let addr = taken.local_addr().expect("bound").to_string();
     let out = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-        .args(["station", "--listen", "127.0.0.1:0", robot, "--assist", "off"])
+        .args([
+            "station",
+            "--listen",
+            "127.0.0.1:0",
+            robot,
+            "--assist",
+            "off",
+        ])
         .args(["--http", &addr])
         .output()
         .expect("the wavegate binary runs");

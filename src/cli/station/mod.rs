@@ -28,11 +28,12 @@ use wavegate::SCHEMA_VERSION;
 use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
 use wavegate::hri::link::LinkGuard;
 use wavegate::hri::{FrameInfo, Hri, HriOptions};
+use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
-use wavegate::station::command::{CommandDatagram, CommandReason};
-use wavegate::station::wire::{FrameLayers, Hello, encode_frame};
+use wavegate::station::command::{CommandDatagram, CommandReason, OperatorInput};
+use wavegate::station::wire::{FrameLayers, Hello, PersonEvent, encode_frame};
 use wavegate::station::{
-    CommandGate, FrameCounts, GateCounts, GateOptions, Station, StationInput,
+    CommandGate, FrameCounts, GateCounts, GateOptions, Station, StationFrame, StationInput,
 };
 use wavegate::teleop::{
     BackgroundReceiver, Geometry, JitterOptions, PacketCounts, ReceiverOptions, Wait,
@@ -46,7 +47,8 @@ use server::{PageEvent, PageServer};
 
 /// Arguments of `wavegate station`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Open the page at http://ADDR (from --http) in a browser on this \
+#[command(
+    after_help = "Open the page at http://ADDR (from --http) in a browser on this \
     machine. It shows the live frame (REAL, CONCEALED n lines, PREDICTED, LINK LOST), the \
     overlays (obstacle edges, distance field, nearest obstacle, scan rays, force arrow, face \
     box with the name or UNKNOWN), the force gauge, the link and the person panels.\n\n\
@@ -63,7 +65,8 @@ use server::{PageEvent, PageServer};
     Shared control (--assist on, the default, needs --heading): the part of the commanded \
     motion toward the nearest obstacle is scaled by 1 - force/full scale, so it reaches \
     zero at full-scale force; turning is never scaled.\n\n\
-    Without --gallery nobody is identified (obstacles and force only).")]
+    Without --gallery nobody is identified (obstacles and force only)."
+)]
 pub struct Args {
     /// Receive the robot's RTP/RFC 4175 stream (`wavegate teleop send`, GStreamer) here.
     #[arg(long, value_name = "ADDR:PORT")]
@@ -124,6 +127,11 @@ pub struct Args {
     /// Record the session as MCAP (frames, scan, force, person, link, commands).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Serve the session's channels live to Foxglove here (its WebSocket protocol,
+    /// `foxglove.sdk.v1`): the recording's channels, as they happen.
+    #[cfg(feature = "foxglove")]
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub foxglove: Option<SocketAddr>,
     /// Stop after this many frames (default: run until Ctrl-C or SIGTERM).
     #[arg(long, value_name = "N")]
     pub count: Option<u64>,
@@ -197,7 +205,10 @@ struct Spread {
 fn spread(samples: &[f64]) -> Spread {
     let mut s: Vec<f64> = samples.iter().copied().filter(|v| v.is_finite()).collect();
     s.sort_by(f64::total_cmp);
-    let at = |q: f64| s.get(((s.len() as f64 - 1.0) * q).round() as usize).copied();
+    let at = |q: f64| {
+        s.get(((s.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+    };
     Spread {
         samples: s.len(),
         median_ms: at(0.5),
@@ -206,13 +217,44 @@ fn spread(samples: &[f64]) -> Spread {
     }
 }
 
+/// Where the session is logged as it happens: the recording, the Foxglove server. Each
+/// call copies what it needs and returns (the writing is on a thread of its own).
+trait SessionLog: Send + Sync {
+    fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame);
+    fn command(&self, t: SystemTime, command: &CommandDatagram);
+    fn input(&self, t: SystemTime, input: &OperatorInput);
+    fn event(&self, t: SystemTime, event: &PersonEvent);
+}
+
+macro_rules! session_log {
+    ($t:ty) => {
+        impl SessionLog for $t {
+            fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
+                <$t>::frame(self, t, grey, state)
+            }
+            fn command(&self, t: SystemTime, command: &CommandDatagram) {
+                <$t>::command(self, t, command)
+            }
+            fn input(&self, t: SystemTime, input: &OperatorInput) {
+                <$t>::input(self, t, input)
+            }
+            fn event(&self, t: SystemTime, event: &PersonEvent) {
+                <$t>::event(self, t, event)
+            }
+        }
+    };
+}
+session_log!(Recorder);
+#[cfg(feature = "foxglove")]
+session_log!(foxglove::FoxgloveServer);
+
 /// What the command half shares with the frame half: the gate, the socket to the robot,
 /// and where each datagram is echoed (the pages, the recording).
 struct Commands {
     gate: Mutex<CommandGate>,
     socket: Option<(UdpSocket, SocketAddr)>,
     server: Arc<PageServer>,
-    recorder: Option<Arc<Recorder>>,
+    logs: Vec<Arc<dyn SessionLog>>,
     started: Instant,
     /// Key press (the input's page time) to datagram sent, ms.
     latency: Mutex<Vec<f64>>,
@@ -239,8 +281,8 @@ impl Commands {
         }
         self.server
             .publish_text(Arc::from(format!("{{\"type\":\"command\",{}", &json[1..])));
-        if let Some(r) = &self.recorder {
-            r.command(SystemTime::now(), datagram);
+        for log in &self.logs {
+            log.command(SystemTime::now(), datagram);
         }
     }
 
@@ -259,8 +301,8 @@ impl Commands {
             let now = self.now();
             let (datagram, from_input) = match event {
                 Some(PageEvent::Input { page, input }) => {
-                    if let Some(r) = &self.recorder {
-                        r.input(SystemTime::now(), &input);
+                    for log in &self.logs {
+                        log.input(SystemTime::now(), &input);
                     }
                     (lock(&self.gate).input(page, &input, now), Some(input.t))
                 }
@@ -325,6 +367,10 @@ struct Summary {
     /// The page read the input → the datagram left.
     command_latency: Spread,
     recording: Option<record::RecordSummary>,
+    #[cfg(feature = "foxglove")]
+    foxglove: Option<foxglove::FoxgloveSummary>,
+    /// Page messages the server ignored (malformed, unknown).
+    page_messages_ignored: u64,
     stopped_by: &'static str,
 }
 
@@ -431,10 +477,26 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     };
     let recorder = match &args.record {
         Some(path) => Some(Arc::new(
-            Recorder::create(path, &hello).with_context(|| format!("--record {}", path.display()))?,
+            Recorder::create(path, &hello)
+                .with_context(|| format!("--record {}", path.display()))?,
         )),
         None => None,
     };
+    #[cfg(feature = "foxglove")]
+    let foxglove = match args.foxglove {
+        Some(addr) => Some(Arc::new(
+            foxglove::FoxgloveServer::start(addr).with_context(|| format!("--foxglove {addr}"))?,
+        )),
+        None => None,
+    };
+    let mut logs: Vec<Arc<dyn SessionLog>> = Vec::new();
+    if let Some(r) = &recorder {
+        logs.push(Arc::clone(r) as Arc<dyn SessionLog>);
+    }
+    #[cfg(feature = "foxglove")]
+    if let Some(f) = &foxglove {
+        logs.push(Arc::clone(f) as Arc<dyn SessionLog>);
+    }
     let receiver = BackgroundReceiver::spawn(args.listen, receiver_options, predictor)
         .with_context(|| format!("--listen {}", args.listen))?;
 
@@ -448,15 +510,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         gate: Mutex::new(gate),
         socket,
         server: Arc::clone(&server),
-        recorder: recorder.clone(),
+        logs: logs.clone(),
         started: Instant::now(),
         latency: Mutex::new(Vec::new()),
         send_errors: Mutex::new(0),
     });
     let painted = Arc::new(Painted::default());
     let command_thread = {
-        let (commands, stop, painted) =
-            (Arc::clone(&commands), Arc::clone(&stop), Arc::clone(&painted));
+        let (commands, stop, painted) = (
+            Arc::clone(&commands),
+            Arc::clone(&stop),
+            Arc::clone(&painted),
+        );
         std::thread::Builder::new()
             .name("wavegate-commands".into())
             .spawn(move || commands.run(&events, &stop, &painted))
@@ -477,8 +542,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         errln!(
             "wavegate station: the operator's page is at http://{http}/ ; receiving on {}{}",
             ready.listen,
-            args.cmd_to
-                .map_or_else(|| ", commands go nowhere (no --cmd-to)".into(), |to| format!(", commands to {to}"))
+            args.cmd_to.map_or_else(
+                || ", commands go nowhere (no --cmd-to)".into(),
+                |to| format!(", commands to {to}")
+            )
         );
     }
 
@@ -496,7 +563,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 stopped_by = "count";
                 break;
             }
-            let live = match receiver.next_frame_until(Some(Instant::now() + Duration::from_millis(100)))? {
+            let live = match receiver
+                .next_frame_until(Some(Instant::now() + Duration::from_millis(100)))?
+            {
                 Wait::Frame(f) => f,
                 Wait::TimedOut => continue,
                 Wait::Ended => {
@@ -567,10 +636,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 hello.events = st.events().to_vec();
                 server.set_hello(hello.clone());
             }
-            if let Some(r) = &recorder {
-                r.frame(SystemTime::now(), &live.frame, &step.state);
+            for log in &logs {
+                log.frame(SystemTime::now(), &live.frame, &step.state);
                 if let Some(event) = &step.event {
-                    r.event(SystemTime::now(), event);
+                    log.event(SystemTime::now(), event);
                 }
             }
             steps.push(started.elapsed().as_secs_f64() * 1e3);
@@ -586,6 +655,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if command_thread.join().is_err() {
         errln!("wavegate station: the command thread failed");
     }
+    // The command thread is gone: the logs' last holders are here.
+    let gate_counts = lock(&commands.gate).counts();
+    let send_errors = *lock(&commands.send_errors);
+    let command_latency = spread(&lock(&commands.latency));
+    drop(commands);
+    drop(logs);
+    #[cfg(feature = "foxglove")]
+    let foxglove = match foxglove.map(Arc::try_unwrap) {
+        Some(Ok(f)) => Some(f.stop()?),
+        Some(Err(_)) => bail!("internal: the Foxglove server is still shared"),
+        None => None,
+    };
     let recording = match recorder {
         Some(r) => match Arc::try_unwrap(r) {
             Ok(r) => Some(r.finish()?),
@@ -609,12 +690,15 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         listen: ready.listen,
         frames: station.as_ref().map(Station::counts).unwrap_or_default(),
         packets: receiver.counts(),
-        commands: lock(&commands.gate).counts(),
-        command_send_errors: *lock(&commands.send_errors),
+        commands: gate_counts,
+        command_send_errors: send_errors,
         step: spread(&steps),
         paint_latency: spread(&lock(&painted.latency)),
-        command_latency: spread(&lock(&commands.latency)),
+        command_latency,
         recording,
+        #[cfg(feature = "foxglove")]
+        foxglove,
+        page_messages_ignored: server.ignored_messages(),
         stopped_by,
     };
     if json {
