@@ -462,3 +462,135 @@ fn bad_station_arguments_are_one_line_and_exit_2() {
         .expect("the wavegate binary runs");
     assert_one_line_error(&out, "--http", &[]);
 }
+
+/// A stand-in robot: `wavegate teleop send --cmd-listen`, sending `count` Foreman frames to
+/// `to` and obeying the station's commands on `cmd`; its stdout lines when it is done.
+fn robot_sender(
+    to: SocketAddr,
+    cmd: SocketAddr,
+    count: usize,
+) -> std::thread::JoinHandle<Vec<serde_json::Value>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/foreman");
+    std::thread::spawn(move || {
+        let out = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+            .args(["--json", "teleop", "send", "--dir"])
+            .arg(dir)
+            .args(["--to", &to.to_string(), "--count", &count.to_string()])
+            .args(["--cmd-listen", &cmd.to_string()])
+            .output()
+            .expect("teleop send runs");
+        assert!(
+            out.status.success(),
+            "teleop send: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(|l| serde_json::from_str(l).expect("JSON lines"))
+            .collect()
+    })
+}
+
+/// Issue 16's chain on loopback: the stand-in robot → a relay losing 10% → the station ←
+/// the page; the robot obeys the page's commands; then the robot's sender stops (the
+/// station sends link-lost) and a new one starts: the page gets real frames again and
+/// drives again after a re-press; the recording is finished when the station stops.
+#[test]
+fn robot_relay_station_and_page_survive_loss_and_a_sender_restart() {
+    let tmp = tempfile::tempdir().expect("a temporary directory");
+    let record = tmp.path().join("session.mcap");
+    let cmd: SocketAddr = format!("127.0.0.1:{}", free_udp_port())
+        .parse()
+        .expect("an address");
+    let station = Station::start(&[
+        "--cmd-to",
+        &cmd.to_string(),
+        "--record",
+        record.to_str().expect("a UTF-8 path"),
+    ]);
+    let relay_in: SocketAddr = format!("127.0.0.1:{}", free_udp_port())
+        .parse()
+        .expect("an address");
+    let mut relay = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .args(["teleop", "relay", "--listen", &relay_in.to_string()])
+        .args([
+            "--to",
+            &station.listen.to_string(),
+            "--loss",
+            "10%",
+            "--seed",
+            "7",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the relay runs");
+    std::thread::sleep(Duration::from_millis(300));
+
+    let (mut page, _) = Page::open(station.http);
+    let first = robot_sender(relay_in, cmd, 75);
+    let waiting = Instant::now();
+    while page.states.is_empty() {
+        assert!(
+            waiting.elapsed() < Duration::from_secs(20),
+            "no frame reached the page"
+        );
+        page.hold(0.0, false, Duration::from_millis(50));
+    }
+    page.hold(0.25, true, Duration::from_millis(1200));
+    page.hold(0.0, false, Duration::from_millis(100));
+    let obeyed = first.join().expect("the first sender");
+    let drives = obeyed
+        .iter()
+        .filter(|l| l["type"] == "command" && l["reason"] == "drive")
+        .count();
+    assert!(drives >= 5, "the robot obeyed {drives} drives: {obeyed:?}");
+    assert!(
+        obeyed.iter().any(|l| l["reason"] == "released"),
+        "{obeyed:?}"
+    );
+    let states_before = page.states.len();
+
+    // A new sender (a new SSRC, its timestamps anywhere) after a second of silence.
+    page.hold(0.0, false, Duration::from_millis(1000));
+    let second = robot_sender(relay_in, cmd, 75);
+    let waiting = Instant::now();
+    while !page.states[states_before..]
+        .iter()
+        .any(|s| s["shown"] == "real" && s["link"] == "up")
+    {
+        assert!(
+            waiting.elapsed() < Duration::from_secs(20),
+            "the page got no real frame after the restart"
+        );
+        page.hold(0.0, false, Duration::from_millis(50));
+    }
+    // The new stream settles (a press while the link is down would need a re-press).
+    page.hold(0.0, false, Duration::from_millis(200));
+    page.hold(0.25, true, Duration::from_millis(800));
+    page.hold(0.0, false, Duration::from_millis(100));
+    let obeyed = second.join().expect("the second sender");
+    let relocks = page.states.last().expect("states")["packets"]["relocks"]
+        .as_u64()
+        .expect("relocks");
+    let summary = station.terminate();
+    assert!(
+        obeyed.iter().any(|l| l["reason"] == "drive"),
+        "the restarted robot obeyed no drive: {obeyed:?}; station: {summary}"
+    );
+    assert!(relocks >= 1, "the station did not take the new sender over");
+
+    let _ = relay.kill();
+    let _ = relay.wait();
+    assert!(
+        summary["recording"]["frames"].as_u64().unwrap_or(0) > 0,
+        "{summary}"
+    );
+    // A finished MCAP file starts and ends with the format's magic.
+    let bytes = std::fs::read(&record).expect("the recording");
+    let magic = b"\x89MCAP0\r\n";
+    assert!(
+        bytes.starts_with(magic) && bytes.ends_with(magic),
+        "an unfinished recording"
+    );
+}
