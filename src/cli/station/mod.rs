@@ -299,23 +299,37 @@ impl Commands {
                 Err(RecvTimeoutError::Disconnected) => break,
             };
             let now = self.now();
-            let (datagram, from_input) = match event {
+            match event {
                 Some(PageEvent::Input { page, input }) => {
                     for log in &self.logs {
                         log.input(SystemTime::now(), &input);
                     }
-                    (lock(&self.gate).input(page, &input, now), Some(input.t))
+                    self.decide(|g| g.input(page, &input, now), Some(input.t));
                 }
-                Some(PageEvent::Closed { page }) => (lock(&self.gate).page_closed(page, now), None),
+                Some(PageEvent::Closed { page }) => self.decide(|g| g.page_closed(page, now), None),
                 Some(PageEvent::Painted { frame, t, .. }) => {
                     painted.painted(frame, t);
-                    (lock(&self.gate).tick(now), None)
+                    self.decide(|g| g.tick(now), None);
                 }
-                Some(PageEvent::Connected { .. }) | None => (lock(&self.gate).tick(now), None),
-            };
-            if let Some(d) = datagram {
-                self.send(&d, from_input.filter(|_| d.reason == CommandReason::Drive));
+                Some(PageEvent::Connected { .. }) | None => self.decide(|g| g.tick(now), None),
             }
+        }
+    }
+
+    /// Asks the gate and sends what it says while holding it, so that datagrams leave in
+    /// the order the gate numbered them (a drive decided just before the shutdown stop
+    /// cannot follow it).
+    fn decide(
+        &self,
+        ask: impl FnOnce(&mut CommandGate) -> Option<CommandDatagram>,
+        input_unix_ms: Option<f64>,
+    ) {
+        let mut gate = lock(&self.gate);
+        if let Some(d) = ask(&mut gate) {
+            self.send(
+                &d,
+                input_unix_ms.filter(|_| d.reason == CommandReason::Drive),
+            );
         }
     }
 }
@@ -579,9 +593,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 };
                 let (w, h) = live.frame.dims();
                 let hri = match checkpoint {
-                    Some(c) => Hri::new(c, &footprint, w, h, &options)?,
-                    None => Hri::without_gallery(&footprint, w, h, &options)?,
-                };
+                    Some(c) => Hri::new(c, &footprint, w, h, &options),
+                    None => Hri::without_gallery(&footprint, w, h, &options),
+                }
+                .with_context(|| format!("the stream's frames are {w}x{h}"))?;
                 hello.width = w;
                 hello.height = h;
                 server.set_hello(hello.clone());
@@ -650,8 +665,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
 
     // Whatever ended the loop, the robot gets a stop at once, then nothing.
     stop.store(true, Ordering::Relaxed);
-    let last = lock(&commands.gate).shutdown(commands.now());
-    commands.send(&last, None);
+    let now = commands.now();
+    commands.decide(|g| Some(g.shutdown(now)), None);
     if command_thread.join().is_err() {
         errln!("wavegate station: the command thread failed");
     }
