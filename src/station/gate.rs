@@ -86,7 +86,9 @@ pub struct GateOptions {
     pub max_linear: f32,
     /// The fastest turn rate sent, rad/s. Default 1.0.
     pub max_angular: f32,
-    /// Whether shared control ([`shared_control`]) scales the drives. Default true.
+    /// Whether shared control ([`shared_control`]) scales the drives. Default true. It
+    /// acts only on a force in the robot's base frame ([`Axes::Base`], a heading known):
+    /// a force in image or floor axes leaves the drives alone.
     pub assist: bool,
     /// The first datagram's `seq`. Default 1. A robot ignores a `seq` not above the last
     /// one it obeyed, so a station that restarts while its robot keeps running should start
@@ -257,7 +259,9 @@ impl CommandGate {
 
     /// A frame arrived (real or concealed; not a predicted one) at `now`: the link is up
     /// until `now + link_timeout`. `force` is the frame's smoothed force and `max_force`
-    /// the force law's full scale, for shared control.
+    /// the force law's full scale, for shared control (a non-finite force, or a full scale
+    /// that is not a positive number, stops the linear motion of the drives that follow: see
+    /// [`shared_control`]).
     pub fn frame_arrived(&mut self, now: Duration, force: Force, max_force: f32) {
         self.counts.frames += 1;
         // A frame after the deadline passed does not undo the loss (see the module docs).
@@ -272,8 +276,10 @@ impl CommandGate {
         self.max_force = max_force;
     }
 
-    /// One operator input from `page` (the station's id of the connection) at `now`: the
-    /// datagram to send, if any.
+    /// One operator input from `page` (the caller's id of the page's connection)
+    /// at `now`: the datagram to send, if any (a drive, or a stop when it releases enable
+    /// or carries a non-finite velocity while driving); an input not acted on is counted in
+    /// [`GateCounts::refused`].
     pub fn input(
         &mut self,
         page: u64,
