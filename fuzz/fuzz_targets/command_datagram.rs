@@ -1,0 +1,44 @@
+//! Fuzzes the robot's side of the command link (`station::RobotWatchdog::datagram`, what
+//! `teleop send --cmd-listen` obeys) with untrusted datagrams: any input must be obeyed or
+//! refused, never a panic, and what is obeyed must keep the rules (finite velocities, `seq`
+//! rising, a stop at zero velocity, every datagram counted once).
+#![no_main]
+
+use std::time::Duration;
+
+use libfuzzer_sys::fuzz_target;
+use wavegate::station::RobotWatchdog;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(mut robot) = RobotWatchdog::new(Duration::from_millis(300)) else {
+        return;
+    };
+    // The first bytes split the input into datagrams: a u16 length, then a u8 of
+    // milliseconds since the previous one (to run the watchdog), then the bytes.
+    let (mut now, mut last_seq, mut rest) = (Duration::ZERO, None, data);
+    while rest.len() >= 3 {
+        let len = usize::from(u16::from_be_bytes([rest[0], rest[1]])).min(rest.len() - 3);
+        now += Duration::from_millis(u64::from(rest[2]));
+        if let Some(stop) = robot.tick(now) {
+            assert!(stop.stop && stop.linear == 0.0 && stop.angular == 0.0);
+        }
+        let datagram = &rest[3..3 + len];
+        if let Ok(command) = robot.datagram(datagram, now) {
+            assert!(command.linear.is_finite() && command.angular.is_finite());
+            assert!(last_seq.is_none_or(|last| command.seq > last));
+            last_seq = Some(command.seq);
+            if command.stop {
+                assert!(command.linear == 0.0 && command.angular == 0.0);
+            }
+            // What was obeyed reads back the same through a fresh robot.
+            let again = serde_json::to_vec(&command).expect("serialise a command");
+            if again.len() <= wavegate::station::MAX_COMMAND_BYTES {
+                let mut fresh = RobotWatchdog::new(Duration::from_millis(300)).expect("a robot");
+                assert_eq!(fresh.datagram(&again, now).ok(), Some(command));
+            }
+        }
+        rest = &rest[3 + len..];
+    }
+    let c = robot.counts();
+    assert_eq!(c.datagrams, c.drives + c.stops + c.refused.total());
+});
