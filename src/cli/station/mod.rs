@@ -56,7 +56,7 @@ use server::{PageEvent, PageServer};
     gamepad's left stick with its right shoulder button held. Space stops. Commands go to \
     --cmd-to as one JSON datagram each: {\"schema_version\":1,\"seq\":N,\"time\":S,\
     \"linear\":M_S,\"angular\":RAD_S,\"stop\":BOOL,\"reason\":\"drive\"|\"released\"|\
-    \"page-closed\"|\"operator-silent\"|\"link-lost\"|\"shutdown\",\"assist\":F,\
+    \"page-closed\"|\"operator-silent\"|\"link-lost\"|\"invalid-input\"|\"shutdown\",\"assist\":F,\
     \"operator_seq\":N|null} (linear forward in m/s, angular counter-clockwise in rad/s, \
     as a geometry_msgs/Twist). A stop is sent at once when the enable is released, the page \
     closes or falls silent for --input-timeout, no frame arrives for --link-timeout, or the \

@@ -211,7 +211,7 @@ impl Topic {
                     "schema_version": integer, "seq": integer, "time": number,
                     "linear": number, "angular": number, "stop": {"type": "boolean"},
                     "reason": {"type": "string", "enum": ["drive", "released", "page-closed",
-                        "operator-silent", "link-lost", "shutdown", "watchdog"]},
+                        "operator-silent", "link-lost", "invalid-input", "shutdown", "watchdog"]},
                     "assist": number,
                     "operator_seq": {"type": ["integer", "null"], "minimum": 0}
                 }),
