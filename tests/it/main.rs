@@ -17,6 +17,7 @@ mod robot_cmd;
 mod scenes;
 mod shared;
 mod station;
+mod station_page;
 mod subspace;
 mod teleop;
 mod teleop_wire;

@@ -162,11 +162,15 @@ impl PageServer {
     }
 
     /// Pages connected now.
+    // Part of the API the station codes against; the station does not read it yet.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub fn pages(&self) -> usize {
         lock(&self.shared.pages).open.len()
     }
 
-    /// Page messages ignored so far: not JSON, of an unknown type, malformed, or binary.
+    /// Page messages ignored so far: not JSON, of an unknown type, malformed, or binary
+    /// (for the station's summary).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub fn ignored_messages(&self) -> u64 {
         self.shared.ignored.load(Ordering::Relaxed)
     }

@@ -9,7 +9,7 @@
 
   // What the tests (and a curious operator's console) can read.
   const W = {
-    connected: false, hello: null, state: null, lastCommand: null,
+    connected: false, hello: null, state: null, paintedState: null, lastCommand: null,
     framesPainted: 0, lastFrame: null, framesReceived: 0, reconnects: 0,
     inputsSent: 0, lastInput: null, events: [], overlays: {},
   };
@@ -159,6 +159,7 @@
 
   function paint(f) {
     painted = f;
+    W.paintedState = f.state; // the state of the frame on the canvas (W.state may be newer)
     if (view.width !== f.w || view.height !== f.h || !image) {
       view.width = f.w; view.height = f.h;
       image = vctx.createImageData(f.w, f.h);
