@@ -38,6 +38,12 @@ fn foreman() -> Vec<(PathBuf, Plane<u8>)> {
         .collect()
 }
 
+/// Milliseconds since the first call: the test's clock for the figures it reports.
+fn clock_ms() -> f64 {
+    static EPOCH: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    EPOCH.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3
+}
+
 fn free_udp_port() -> u16 {
     UdpSocket::bind("127.0.0.1:0")
         .and_then(|s| s.local_addr())
@@ -188,7 +194,11 @@ impl Page {
                 Ok(Message::Text(t)) => {
                     let v: serde_json::Value = serde_json::from_str(&t).expect("JSON text");
                     match v["type"].as_str() {
-                        Some("state") => self.states.push(v),
+                        Some("state") => {
+                            let mut v = v;
+                            v["_at_ms"] = clock_ms().into();
+                            self.states.push(v);
+                        }
                         Some("command") => self.commands.push(v),
                         _ => {}
                     }
@@ -236,35 +246,39 @@ impl Page {
     }
 }
 
-/// The robot's end of `--cmd-to`.
+/// The robot's end of `--cmd-to`: a thread receives the datagrams as they come (each
+/// stamped with the test's clock in `_at_ms`).
 struct Robot {
-    socket: UdpSocket,
+    addr: SocketAddr,
+    got: std::sync::Arc<std::sync::Mutex<Vec<serde_json::Value>>>,
 }
 
 impl Robot {
     fn bind() -> Robot {
         let socket = UdpSocket::bind("127.0.0.1:0").expect("a UDP socket");
-        socket
-            .set_read_timeout(Some(Duration::from_millis(20)))
-            .expect("a read timeout");
-        Robot { socket }
+        let addr = socket.local_addr().expect("bound");
+        let got = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink = std::sync::Arc::clone(&got);
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 2048];
+            while let Ok(n) = socket.recv(&mut buf) {
+                let mut v: serde_json::Value =
+                    serde_json::from_slice(&buf[..n]).expect("a JSON datagram");
+                v["_at_ms"] = clock_ms().into();
+                sink.lock().expect("the robot's list").push(v);
+            }
+        });
+        Robot { addr, got }
     }
 
     fn addr(&self) -> String {
-        self.socket.local_addr().expect("bound").to_string()
+        self.addr.to_string()
     }
 
-    /// The datagrams that came within `time`.
+    /// The datagrams that came so far and within `time` more.
     fn take(&self, time: Duration) -> Vec<serde_json::Value> {
-        let end = Instant::now() + time;
-        let mut got = Vec::new();
-        let mut buf = [0u8; 2048];
-        while Instant::now() < end {
-            if let Ok(n) = self.socket.recv(&mut buf) {
-                got.push(serde_json::from_slice(&buf[..n]).expect("a JSON datagram"));
-            }
-        }
-        got
+        std::thread::sleep(time);
+        std::mem::take(&mut *self.got.lock().expect("the robot's list"))
     }
 }
 
@@ -341,10 +355,19 @@ fn the_page_gets_the_stream_and_drives_only_while_the_enable_is_held() {
 
     // Driving again, then the page closes: one stop.
     page.hold(0.2, true, Duration::from_millis(300));
+    let closed_at = clock_ms();
     page.close();
     let closing = robot.take(Duration::from_millis(400));
     let r = reasons(&closing);
     assert_eq!(r.last(), Some(&"page-closed"), "{closing:?}");
+    let stop_at = closing
+        .last()
+        .and_then(|d| d["_at_ms"].as_f64())
+        .unwrap_or(f64::NAN);
+    eprintln!(
+        "figure: page closed -> stop datagram {:.1} ms",
+        stop_at - closed_at
+    );
     assert!(
         r[..r.len() - 1].iter().all(|r| *r == "drive"),
         "{closing:?}"
@@ -391,16 +414,18 @@ fn a_lost_link_stops_the_robot_and_a_held_enable_does_not_restart_it() {
     assert!(lost > 0 && r[..lost].iter().all(|r| *r == "drive"), "{r:?}");
     // After the stop, nothing: the held enable does not restart the robot.
     assert_eq!(r.len(), lost + 1, "{r:?}");
-    // When the stop came after the last frame that arrived (reported, not asserted).
+    // When the stop came after the last frame the page got (reported, not asserted).
     let last_real = page
         .states
         .iter()
         .rev()
         .find(|s| s["shown"] != "predicted")
-        .and_then(|s| s["arrived_unix_ms"].as_f64());
-    if let Some(t) = last_real {
-        let stop_unix_ms = got[lost]["time"].as_f64().unwrap_or(f64::NAN);
-        eprintln!("link-lost stop at station time {stop_unix_ms:.3} s; last frame in at {t:.0} ms");
+        .and_then(|s| s["_at_ms"].as_f64());
+    if let (Some(t), Some(stop)) = (last_real, got[lost]["_at_ms"].as_f64()) {
+        eprintln!(
+            "figure: last frame on the page -> link-lost stop {:.1} ms",
+            stop - t
+        );
     }
     drop(station);
 }
