@@ -63,6 +63,9 @@ impl Station {
             .args(["--listen", &format!("127.0.0.1:{port}")])
             .args(["--robot", "176,250,20", "--heading", "90"])
             .args(["--cmd-to", &cmd_to.to_string()])
+            // A loaded machine may starve the sender for a while: the link-lost stop is
+            // tests/it/station.rs's subject, not this test's.
+            .args(["--link-timeout", "2000"])
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()

@@ -968,17 +968,21 @@ mod tests {
         let (server, rx) = start();
         let ws = connect(&server, None).expect("connect");
         assert!(matches!(next_event(&rx), PageEvent::Connected { .. }));
-        // Frames fill the socket's buffers (the page reads nothing), then the text queue
-        // overflows: the page is closed. None of these calls may block.
-        let big: Arc<[u8]> = vec![0u8; 1 << 20].into();
-        for _ in 0..64 {
-            server.publish_frame(Arc::from("{}"), Arc::clone(&big));
-        }
-        std::thread::sleep(Duration::from_millis(200));
+        // A frame larger than the socket's buffers stalls the writer (the page reads
+        // nothing), then the text queue overflows: the page is closed. None of these calls
+        // may block.
+        let big: Arc<[u8]> = vec![0u8; 64 << 20].into();
+        server.publish_frame(Arc::from("{}"), big);
+        std::thread::sleep(Duration::from_millis(300));
         for _ in 0..=MAX_TEXT_QUEUE + 8 {
             server.publish_text(Arc::from(r#"{"type":"event"}"#));
         }
-        assert!(matches!(next_event(&rx), PageEvent::Closed { .. }));
+        // Sooner than the silent-page timeout, which would close it too.
+        let closed = rx.recv_timeout(PAGE_SILENT / 2);
+        assert!(
+            matches!(closed, Ok(PageEvent::Closed { .. })),
+            "the overflowing page was not closed: {closed:?}"
+        );
         drop(ws);
     }
 
