@@ -271,10 +271,10 @@ impl Commands {
         let Ok(json) = serde_json::to_string(datagram) else {
             return;
         };
-        if let Some((socket, to)) = &self.socket {
-            if socket.send_to(json.as_bytes(), to).is_err() {
-                *lock(&self.send_errors) += 1;
-            }
+        if let Some((socket, to)) = &self.socket
+            && socket.send_to(json.as_bytes(), to).is_err()
+        {
+            *lock(&self.send_errors) += 1;
         }
         if let Some(t) = input_unix_ms {
             lock(&self.latency).push(unix_ms(Instant::now()) - t);

@@ -453,8 +453,12 @@ fn serve_connection(mut stream: TcpStream, shared: &Arc<Shared>) {
         respond_error(&mut stream, "400 Bad Request", "");
         return;
     };
-    if !same_origin(head.header("origin"), head.header("host")) {
-        // Another site open in the operator's browser must not drive the robot.
+    if !same_origin(head.header("origin"), head.header("host"))
+        || !head.header("host").is_some_and(host_is_an_address)
+    {
+        // Another site open in the operator's browser must not drive the robot, neither
+        // directly (its Origin differs) nor by DNS rebinding (its name then resolves here,
+        // so Origin and Host agree, but Host is that name, not an address).
         respond_error(&mut stream, "403 Forbidden", "");
         return;
     }
@@ -488,6 +492,21 @@ fn same_origin(origin: Option<&str>, host: Option<&str>) -> bool {
     };
     let authority = authority.trim_end_matches('/');
     !authority.is_empty() && authority.eq_ignore_ascii_case(host)
+}
+
+/// Whether a `Host` header names the station by address (an IP literal or `localhost`,
+/// with an optional port), as the operator's browser does; a DNS name is refused.
+fn host_is_an_address(host: &str) -> bool {
+    let name = match host.strip_prefix('[') {
+        // [v6]:port
+        Some(rest) => {
+            return rest
+                .split_once(']')
+                .is_some_and(|(ip, _)| ip.parse::<std::net::Ipv6Addr>().is_ok());
+        }
+        None => host.rsplit_once(':').map_or(host, |(name, _)| name),
+    };
+    name.eq_ignore_ascii_case("localhost") || name.parse::<std::net::Ipv4Addr>().is_ok()
 }
 
 /// The reader's view of the socket: its writes go nowhere, since the writer thread owns the
@@ -1020,6 +1039,28 @@ mod tests {
         assert!(!same_origin(Some("http://127.0.0.1:8080"), None));
         assert!(!same_origin(Some("null"), Some("127.0.0.1:8080")));
         assert!(!same_origin(Some("http://"), Some("")));
+    }
+
+    #[test]
+    fn only_an_address_may_name_the_station() {
+        for ok in [
+            "127.0.0.1:8080",
+            "localhost:8080",
+            "LOCALHOST",
+            "10.0.0.7",
+            "[::1]:8080",
+        ] {
+            assert!(host_is_an_address(ok), "{ok}");
+        }
+        for bad in [
+            "evil.example:8080",
+            "evil.example",
+            "127.0.0.1.evil.example:80",
+            "[nope]:1",
+            "",
+        ] {
+            assert!(!host_is_an_address(bad), "{bad}");
+        }
     }
 }
 
