@@ -37,6 +37,9 @@ pub struct FoxgloveServer {
     addr: SocketAddr,
     feed: Feed<u64>,
     handle: Option<foxglove::WebSocketServerHandle>,
+    /// Held for the server's life: the server and the channels keep only weak references, and
+    /// a client is advertised the channels through it.
+    _context: Arc<foxglove::Context>,
 }
 
 impl std::fmt::Debug for FoxgloveServer {
@@ -79,6 +82,7 @@ impl FoxgloveServer {
             addr: bound,
             feed,
             handle: Some(handle),
+            _context: context,
         })
     }
 
@@ -210,8 +214,9 @@ mod tests {
     /// The next text message, waiting at most 100 read timeouts (20 s).
     fn text(ws: &mut Client) -> Value {
         for _ in 0..100 {
-            if let Some(Message::Text(t)) = next(ws) {
-                return serde_json::from_str(t.as_str()).expect("JSON");
+            match next(ws) {
+                Some(Message::Text(t)) => return serde_json::from_str(t.as_str()).expect("JSON"),
+                Some(_) | None => {}
             }
         }
         panic!("no text message from the Foxglove server in 20 s");

@@ -715,6 +715,43 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_recorder_is_shared_between_the_frame_and_command_threads() {
+        fn shared<T: Send + Sync>() {}
+        shared::<Recorder>();
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("threads.mcap");
+        let recorder = Arc::new(Recorder::create(&path, &hello()).expect("create"));
+        let commands = {
+            let r = Arc::clone(&recorder);
+            std::thread::spawn(move || {
+                for n in 0..50 {
+                    r.command(at(n * 7), &command(n));
+                }
+            })
+        };
+        for n in 0..20 {
+            recorder.frame(at(n * 33), &grey(n, 16, 8), &state(n));
+        }
+        commands.join().expect("the command thread");
+        let recorder = Arc::into_inner(recorder).expect("the last reference");
+        let summary = recorder.finish().expect("finish");
+        assert_eq!(
+            (summary.frames, summary.messages["/wavegate/command"]),
+            (20, 50)
+        );
+        // Read back in log-time order although the two threads interleaved their calls.
+        let mut recording = Recording::open(&path).expect("open");
+        let mut last = 0;
+        recording
+            .read(&Topic::ALL, |m| {
+                assert!(m.log_time >= last);
+                last = m.log_time;
+                Ok(Flow::Continue)
+            })
+            .expect("the whole file");
+    }
+
+    #[test]
     fn an_unwritable_path_is_an_error_at_create() {
         let e = Recorder::create(Path::new("/nonexistent-dir/x.mcap"), &hello())
             .expect_err("no such directory");
