@@ -225,3 +225,176 @@ fn replay_plays_into_the_page_websocket_frame_by_frame() {
     assert_eq!(v["frames"], FRAMES);
     assert_eq!(v["ended"], "end");
 }
+
+/// A live session recorded by the binary: `teleop send` (the bundled Foreman frames) →
+/// `station --record --count N --cmd-to` (the stop sent at the end is recorded); the file is
+/// read back by the `mcap` crate (every channel with its schema, the frames' pixels are the
+/// sent frames'), by PyPI's `mcap` (`tests/mcap_check.py`; it fails, not skips, without
+/// `pip install mcap`) and by `wavegate replay` (every recorded frame plays).
+#[test]
+fn a_live_station_recording_reads_back_everywhere() {
+    const SHOWN: u64 = 12;
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let record = tmp.path().join("live.mcap");
+    let robot = std::net::UdpSocket::bind("127.0.0.1:0").expect("a robot socket");
+    let listen = format!("127.0.0.1:{}", crate::teleop::free_port());
+    let station = Command::new(BIN)
+        .args([
+            "--json",
+            "station",
+            "--listen",
+            &listen,
+            "--http",
+            "127.0.0.1:0",
+        ])
+        .args(["--robot", "64,80,8", "--heading", "90", "--deadline", "100"])
+        .args(["--count", &SHOWN.to_string(), "--idle", "20000"])
+        .arg("--cmd-to")
+        .arg(robot.local_addr().expect("an address").to_string())
+        .arg("--record")
+        .arg(&record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start wavegate station");
+    let foreman = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/foreman");
+    let mut station = station;
+    crate::teleop::wait_bound(
+        listen
+            .rsplit(':')
+            .next()
+            .and_then(|p| p.parse().ok())
+            .expect("a port"),
+        &mut station,
+    );
+    let sender = Command::new(BIN)
+        .args(["teleop", "send", "--dir"])
+        .arg(&foreman)
+        .args(["--to", &listen, "--count", "300"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start wavegate teleop send");
+    let out = wait_bounded(station, Duration::from_secs(60));
+    let _ = wait_bounded(sender, Duration::from_secs(30));
+    assert!(
+        out.status.success(),
+        "station: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .last()
+        .and_then(|l| serde_json::from_str(l).ok())
+        .expect("the station's summary line");
+    let recorded = &summary["recording"];
+    assert_eq!(recorded["frames"], SHOWN, "{summary}");
+    assert_eq!(recorded["dropped"], 0);
+
+    // The mcap crate: every channel, its schema, and the pixels.
+    let frames: Vec<Plane<u8>> = std::fs::read_dir(&foreman)
+        .expect("tests/data/foreman")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .map(|p| {
+            wavegate::imageio::read_grey(&p, &wavegate::imageio::Limits::default())
+                .expect("a Foreman frame")
+        })
+        .collect();
+    assert_eq!(frames.len(), 8);
+    let bytes = std::fs::read(&record).expect("the recording");
+    let mut counts = BTreeMap::<String, u64>::new();
+    let mut real_matched = 0;
+    let mut last_state: Option<Value> = None;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a whole message");
+        let schema = m.channel.schema.as_ref().expect("a schema");
+        assert_eq!(
+            (
+                schema.encoding.as_str(),
+                m.channel.message_encoding.as_str()
+            ),
+            ("jsonschema", "json")
+        );
+        *counts.entry(m.channel.topic.clone()).or_default() += 1;
+        let v: Value = serde_json::from_slice(&m.data).expect("JSON");
+        match m.channel.topic.as_str() {
+            "/wavegate/state" => last_state = Some(v),
+            "/wavegate/image" => {
+                assert_eq!(schema.name, "foxglove.RawImage");
+                let data = base64::engine::general_purpose::STANDARD
+                    .decode(v["data"].as_str().expect("data"))
+                    .expect("base64");
+                let picture = Plane::from_vec(128, 96, data).expect("128x96 mono8");
+                let state = last_state.take().expect("the state before its picture");
+                if state["shown"] == "real" {
+                    assert!(frames.contains(&picture), "a real frame that was not sent");
+                    real_matched += 1;
+                }
+            }
+            "/wavegate/scan" => assert_eq!(v["frame_id"], "base_link"),
+            _ => {}
+        }
+    }
+    assert!(real_matched > 0, "no real frame in the recording");
+    for topic in ["image", "scan", "force", "person", "link", "state"] {
+        assert_eq!(
+            counts[&format!("/wavegate/{topic}")],
+            SHOWN,
+            "{topic}: {counts:?}"
+        );
+    }
+    let commands = counts.get("/wavegate/command").copied().unwrap_or(0);
+    assert_eq!(commands, recorded["messages"]["/wavegate/command"]);
+    assert!(commands >= 1, "the shutdown stop was not recorded");
+
+    // PyPI's mcap.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mcap_check.py");
+    let py = Command::new("python3")
+        .arg(&script)
+        .arg(&record)
+        .args([
+            "--frames",
+            &SHOWN.to_string(),
+            "--commands",
+            &commands.to_string(),
+        ])
+        .output()
+        .expect("python3 runs (install Python 3 and `pip install mcap`)");
+    assert!(
+        py.status.success(),
+        "tests/mcap_check.py (`pip install mcap` if missing): {}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let checked: Value = serde_json::from_slice(&py.stdout).expect("the script's JSON");
+    assert_eq!(checked["frames"], SHOWN);
+    assert_eq!(checked["metadata"]["wavegate"]["mode"], "live");
+
+    // wavegate replay plays every recorded frame.
+    let child = Command::new(BIN)
+        .arg("replay")
+        .arg(&record)
+        .args([
+            "--http",
+            "127.0.0.1:0",
+            "--start",
+            "now",
+            "--speed",
+            "50",
+            "--json",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start wavegate replay");
+    let out = wait_bounded(child, Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("the --json summary");
+    assert_eq!(v["frames"], SHOWN);
+    assert_eq!(v["commands"], commands);
+    assert_eq!(v["unpaired"], 0);
+}

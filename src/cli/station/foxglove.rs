@@ -214,9 +214,8 @@ mod tests {
     /// The next text message, waiting at most 100 read timeouts (20 s).
     fn text(ws: &mut Client) -> Value {
         for _ in 0..100 {
-            match next(ws) {
-                Some(Message::Text(t)) => return serde_json::from_str(t.as_str()).expect("JSON"),
-                Some(_) | None => {}
+            if let Some(Message::Text(t)) = next(ws) {
+                return serde_json::from_str(t.as_str()).expect("JSON");
             }
         }
         panic!("no text message from the Foxglove server in 20 s");

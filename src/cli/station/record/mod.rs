@@ -189,11 +189,6 @@ impl Recorder {
         })
     }
 
-    /// The file being written.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// One shown frame at `log_time` (wall clock): the grey frame, and the state (its typed
     /// parts to their channels, the whole of it to `/wavegate/state`).
     pub fn frame(&self, log_time: SystemTime, grey: &Plane<u8>, state: &StationFrame) {

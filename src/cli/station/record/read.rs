@@ -140,6 +140,7 @@ impl Recording {
 
     /// The schema name and encoding of `topic`'s channel, and its message encoding, when
     /// the file has that channel.
+    #[cfg(test)]
     pub fn channel(&self, topic: Topic) -> Option<ChannelInfo> {
         let c = self
             .summary
@@ -253,6 +254,7 @@ impl Recording {
 }
 
 /// A channel's encodings, as the file declares them.
+#[cfg(test)]
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ChannelInfo {
     /// `json` for ours.
