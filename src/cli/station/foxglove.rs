@@ -37,6 +37,9 @@ pub struct FoxgloveServer {
     addr: SocketAddr,
     feed: Feed<u64>,
     handle: Option<foxglove::WebSocketServerHandle>,
+    /// Held for the server's life: the server and the channels keep only weak references, and
+    /// a client is advertised the channels through it.
+    _context: Arc<foxglove::Context>,
 }
 
 impl std::fmt::Debug for FoxgloveServer {
@@ -79,6 +82,7 @@ impl FoxgloveServer {
             addr: bound,
             feed,
             handle: Some(handle),
+            _context: context,
         })
     }
 
