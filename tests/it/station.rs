@@ -52,28 +52,28 @@ fn free_udp_port() -> u16 {
 }
 
 /// A running `wavegate --json station`, killed on drop; its ready line read.
-struct Station {
+pub(crate) struct Station {
     child: Child,
-    http: SocketAddr,
-    listen: SocketAddr,
+    pub(crate) http: SocketAddr,
+    pub(crate) listen: SocketAddr,
     stdout: mpsc::Receiver<String>,
 }
 
 impl Station {
+    /// For the bundled Foreman frames (128x96): the robot low in the middle, facing up.
     fn start(extra: &[&str]) -> Station {
+        let mut args = vec!["--robot", "64,80,8", "--heading", "90", "--deadline", "100"];
+        args.extend_from_slice(extra);
+        Station::start_with(&args)
+    }
+
+    /// `wavegate --json station --listen (a free port) --http 127.0.0.1:0 args...`.
+    pub(crate) fn start_with(args: &[&str]) -> Station {
         let listen = format!("127.0.0.1:{}", free_udp_port());
         let mut child = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-            .args([
-                "--json",
-                "station",
-                "--listen",
-                &listen,
-                "--http",
-                "127.0.0.1:0",
-            ])
-            // The bundled Foreman frames are 128x96; the robot low in the middle, facing up.
-            .args(["--robot", "64,80,8", "--heading", "90", "--deadline", "100"])
-            .args(extra)
+            .args(["--json", "station", "--listen", &listen])
+            .args(["--http", "127.0.0.1:0"])
+            .args(args)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
@@ -91,6 +91,7 @@ impl Station {
             .recv_timeout(Duration::from_secs(30))
             .expect("the station prints its ready line");
         let ready: serde_json::Value = serde_json::from_str(&ready).expect("a JSON ready line");
+        assert!(ready.get("error").is_none(), "the station failed: {ready}");
         let http = ready["http"]
             .as_str()
             .expect("http")
@@ -110,7 +111,7 @@ impl Station {
     }
 
     /// Sends SIGTERM and returns the summary line (the station must exit 0).
-    fn terminate(mut self) -> serde_json::Value {
+    pub(crate) fn terminate(mut self) -> serde_json::Value {
         let pid = i32::try_from(self.child.id()).expect("a pid");
         // SAFETY: kill(2) on our own child's pid, with a valid signal number.
         assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);

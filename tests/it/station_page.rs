@@ -5,11 +5,9 @@
 //! nothing, closing the page sends a stop. The latencies are measured and printed, never
 //! asserted. `WAVEGATE_UPDATE_SCREENSHOT=1` rewrites `docs/station.png` from this run.
 
-use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
@@ -18,6 +16,7 @@ use wavegate::imageio::{Limits, read_grey};
 
 use crate::browser::{ARROW_UP, Browser, MOD_SHIFT, SHIFT};
 use crate::shared::shared_data;
+use crate::station::Station;
 
 /// The CIF Foreman sequence (300 frames) of the shared data.
 fn foreman_dir() -> PathBuf {
@@ -44,80 +43,20 @@ fn unix_ms() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64() * 1e3)
 }
 
-/// `wavegate --json station` with its page on a port of its own; killed on drop.
-struct Station {
-    child: Child,
-    http: SocketAddr,
-    listen: SocketAddr,
-    stdout: mpsc::Receiver<String>,
-}
-
-impl Station {
-    fn start(cmd_to: SocketAddr) -> Station {
-        let port = UdpSocket::bind("127.0.0.1:0")
-            .and_then(|s| s.local_addr())
-            .expect("a free port")
-            .port();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-            .args(["--json", "station", "--http", "127.0.0.1:0"])
-            .args(["--listen", &format!("127.0.0.1:{port}")])
-            .args(["--robot", "176,250,20", "--heading", "90"])
-            .args(["--cmd-to", &cmd_to.to_string()])
-            // A loaded machine may starve the sender for a while: the link-lost stop is
-            // tests/it/station.rs's subject, not this test's.
-            .args(["--link-timeout", "2000"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("the wavegate binary runs");
-        let stdout = child.stdout.take().expect("piped stdout");
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let ready = rx
-            .recv_timeout(Duration::from_secs(30))
-            .expect("the station prints its ready line");
-        let ready: Value = serde_json::from_str(&ready).expect("a JSON ready line");
-        assert!(ready.get("error").is_none(), "the station failed: {ready}");
-        let addr = |k: &str| -> SocketAddr {
-            ready[k]
-                .as_str()
-                .and_then(|s| s.parse().ok())
-                .unwrap_or_else(|| panic!("ready line without {k}: {ready}"))
-        };
-        Station {
-            http: addr("http"),
-            listen: addr("listen"),
-            child,
-            stdout: rx,
-        }
-    }
-
-    /// SIGTERM, and the summary line (the station must exit 0).
-    fn terminate(mut self) -> Value {
-        let pid = i32::try_from(self.child.id()).expect("a pid");
-        // SAFETY: kill(2) on our own child's pid with a valid signal number.
-        assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
-        let status = self.child.wait().expect("the station exits");
-        assert!(status.success(), "station exit: {status}");
-        let line = self
-            .stdout
-            .recv_timeout(Duration::from_secs(10))
-            .expect("the summary line");
-        serde_json::from_str(&line).expect("a JSON summary")
-    }
-}
-
-impl Drop for Station {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+/// `wavegate --json station` for the CIF frames, its commands to `cmd_to`.
+fn start_station(cmd_to: SocketAddr) -> Station {
+    Station::start_with(&[
+        "--robot",
+        "176,250,20",
+        "--heading",
+        "90",
+        "--cmd-to",
+        &cmd_to.to_string(),
+        // A loaded machine may starve the sender for a while: the link-lost stop is
+        // tests/it/station.rs's subject, not this test's.
+        "--link-timeout",
+        "2000",
+    ])
 }
 
 /// The robot's end of `--cmd-to`.
@@ -192,7 +131,7 @@ fn median_max(mut v: Vec<f64>) -> (f64, f64) {
 fn the_page_shows_the_robots_frames_and_drives_it_under_the_dead_man_rule() {
     let frames = foreman();
     let robot = Robot::bind();
-    let station = Station::start(robot.addr());
+    let station = start_station(robot.addr());
     let listen = station.listen;
     // Long enough for the whole test; the station outlives the stream (no --idle).
     let sender = std::thread::spawn(move || {
