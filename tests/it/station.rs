@@ -69,9 +69,10 @@ impl Station {
 
     /// `wavegate --json station --listen (a free port) --http 127.0.0.1:0 args...`.
     pub(crate) fn start_with(args: &[&str]) -> Station {
-        let listen = format!("127.0.0.1:{}", free_udp_port());
+        // Port 0: the ready line says which port the station bound (a port picked here and
+        // released could be taken by a parallel test before the station binds it).
         let mut child = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-            .args(["--json", "station", "--listen", &listen])
+            .args(["--json", "station", "--listen", "127.0.0.1:0"])
             .args(["--http", "127.0.0.1:0"])
             .args(args)
             .stdout(Stdio::piped())
