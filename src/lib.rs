@@ -35,6 +35,8 @@ pub mod metrics;
 pub mod plane;
 pub mod predict;
 pub mod robot;
+#[cfg(feature = "ros2-msg")]
+pub mod ros2;
 pub mod station;
 pub mod subspace;
 pub mod teleop;

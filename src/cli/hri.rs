@@ -37,9 +37,10 @@ use super::verify::resolve_key;
     \"faces_found\", \"force\": {\"fx\", \"fy\", \"magnitude\"}, \"clearance\", \"ms\", ...}."
 )]
 pub struct Args {
-    /// Gallery directory (enrolled from whole frames).
+    /// Gallery directory (enrolled from whole frames). Without one nobody is identified:
+    /// obstacles and force only.
     #[arg(long, value_name = "DIR")]
-    pub gallery: PathBuf,
+    pub gallery: Option<PathBuf>,
     /// The robot in the image: --robot X,Y[,R] or --footprint X1,Y1,..., and --heading.
     #[command(flatten)]
     pub robot: super::footprint::FootprintArgs,
@@ -47,22 +48,23 @@ pub struct Args {
     #[arg(
         long,
         value_name = "DIR",
-        conflicts_with = "listen",
-        required_unless_present = "listen"
+        conflicts_with_all = ["listen", "ros2"],
+        required_unless_present_any = ["listen", "ros2"]
     )]
     pub frames: Option<PathBuf>,
     /// Live source: receive the teleoperation link (`wavegate teleop send`) on this address.
-    #[arg(long, value_name = "ADDR:PORT")]
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "ros2")]
     pub listen: Option<SocketAddr>,
     /// Live source: playout delay in milliseconds.
     #[arg(long, value_name = "MS", default_value = "60")]
     pub deadline: u64,
-    /// Live source: stop after this many milliseconds without an accepted packet (at most
-    /// a day).
-    #[arg(long, value_name = "MS", default_value = "2000", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
-    pub idle: u64,
-    /// Live source: wait at most this many milliseconds for the first packet (default: as
-    /// long as it takes; at most a day); exit 2 when nothing came.
+    /// Live source: stop after this many milliseconds without an accepted packet or image
+    /// (at most a day; default 2000 on the link, never with --ros2: a node waits for its
+    /// camera until Ctrl-C).
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
+    pub idle: Option<u64>,
+    /// Live source: wait at most this many milliseconds for the first packet or image
+    /// (default: as long as it takes; at most a day); exit 2 when nothing came.
     #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=86_400_000))]
     pub wait: Option<u64>,
     /// Live source: the session description (`teleop send --sdp`, ffmpeg): frame size,
@@ -99,10 +101,15 @@ pub struct Args {
     /// it to notice people further away, at a higher cost per frame.
     #[arg(long, value_name = "PX")]
     pub min_face: Option<u32>,
+    /// ROS 2: the camera topic in; scan, force, person (and the annotated frame) out.
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
+    #[command(flatten)]
+    pub ros2_topics: super::ros2::HriTopics,
 }
 
 /// The loop's state: the checkpoint until the first frame gives the size, then the loop.
-struct Run {
+pub(super) struct Run {
     checkpoint: Option<Checkpoint>,
     hri: Option<Hri>,
     footprint: Footprint,
@@ -113,18 +120,20 @@ struct Run {
 }
 
 impl Run {
-    /// One frame; `false` when stdout was closed (stop quietly).
-    fn frame(&mut self, frame: &Plane<u8>, info: FrameInfo) -> anyhow::Result<bool> {
+    /// Steps one frame (the first one sets the loop up for its size) and writes its
+    /// picture with --out.
+    pub(super) fn step(&mut self, frame: &Plane<u8>, info: FrameInfo) -> anyhow::Result<HriFrame> {
         let index = info.index;
-        if self.hri.is_none() {
-            let Some(checkpoint) = self.checkpoint.take() else {
-                bail!("internal: the HRI loop lost its checkpoint");
-            };
-            let (w, h) = frame.dims();
-            self.hri = Some(Hri::new(checkpoint, &self.footprint, w, h, &self.options)?);
-        }
-        let Some(hri) = self.hri.as_mut() else {
-            bail!("internal: the HRI loop was not set up");
+        let hri = match &mut self.hri {
+            Some(hri) => hri,
+            None => {
+                let (w, h) = frame.dims();
+                let hri = match self.checkpoint.take() {
+                    Some(checkpoint) => Hri::new(checkpoint, &self.footprint, w, h, &self.options)?,
+                    None => Hri::without_gallery(&self.footprint, w, h, &self.options)?,
+                };
+                self.hri.insert(hri)
+            }
         };
         let out = hri
             .step(frame, info)
@@ -134,16 +143,45 @@ impl Run {
             write_png_rgb(dir.join(format!("hri_{index:05}.png")), &img)?;
         }
         self.frames += 1;
+        Ok(out)
+    }
+
+    /// Prints the frame's line; `false` when stdout was closed (stop quietly).
+    pub(super) fn print(&self, out: &HriFrame) -> anyhow::Result<bool> {
         let line = if self.json {
-            serde_json::to_string(&out)?
+            serde_json::to_string(out)?
         } else {
-            text(&out)
+            text(out)
         };
         let mut stdout = std::io::stdout().lock();
         match writeln!(stdout, "{line}") {
             Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(false),
             r => r.map(|()| true).map_err(Into::into),
         }
+    }
+
+    /// One frame, stepped and printed; `false` when stdout was closed.
+    fn frame(&mut self, frame: &Plane<u8>, info: FrameInfo) -> anyhow::Result<bool> {
+        let out = self.step(frame, info)?;
+        self.print(&out)
+    }
+
+    /// The polar scan of the last frame stepped.
+    #[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+    pub(super) fn scan(&self) -> Option<&wavegate::robot::PolarScan> {
+        self.hri.as_ref().map(|h| &h.reading().report.scan)
+    }
+
+    /// The last frame stepped, annotated as --out writes it.
+    #[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+    pub(super) fn annotated(&self, frame: &Plane<u8>, out: &HriFrame) -> Option<image::RgbImage> {
+        let hri = self.hri.as_ref()?;
+        Some(annotate(
+            frame,
+            hri.obstacle_mask(),
+            hri.obstacle_step(),
+            out,
+        ))
     }
 }
 
@@ -224,42 +262,62 @@ impl RtpClock {
 /// The checks of the options that need no frame, gallery or socket.
 pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
     let footprint = args.robot.footprint()?;
-    args.robot.heading()?;
+    let heading = args.robot.heading()?;
     if let Some(fps) = args.fps.filter(|f| !(0.1..=1000.0).contains(f)) {
         bail!("--fps {fps}: expected a frame rate from 0.1 to 1000");
     }
-    if args.window == 0 || args.votes == 0 || args.votes > args.window {
-        bail!(
-            "--window {} --votes {}: expected 1 <= votes <= window",
-            args.window,
-            args.votes
-        );
+    check_window(args.window, args.votes)?;
+    if args.min_face == Some(0) {
+        bail!("invalid --min-face 0: expected a face side of at least 1 px");
     }
+    args.ros2.check(heading.is_some())?;
     Ok(footprint)
+}
+
+/// `--window N --votes M`: the identity smoothing's window and the votes a name needs.
+pub(super) fn check_window(window: usize, votes: usize) -> anyhow::Result<()> {
+    if window == 0 || votes == 0 || votes > window {
+        bail!("--window {window} --votes {votes}: expected 1 <= votes <= window");
+    }
+    Ok(())
+}
+
+/// The checkpoint `hri` and `station` decide with: the gallery opened with its key, the
+/// audit log (in the gallery unless given) written on changes of the smoothed answer
+/// only, faces searched from `min_face` pixels.
+pub(super) fn checkpoint_from_args(
+    gallery: &Path,
+    key_file: Option<&Path>,
+    audit: Option<&Path>,
+    min_face: Option<u32>,
+) -> anyhow::Result<Checkpoint> {
+    let key = resolve_key(key_file, gallery)?;
+    let gallery = Gallery::open(gallery, &key)?;
+    let mut options = CheckpointOptions {
+        audit_log: audit.map_or(AuditLog::InGallery, |p| AuditLog::File(p.to_path_buf())),
+        audit_policy: AuditPolicy::ChangesOnly,
+        ..CheckpointOptions::default()
+    };
+    if let Some(min_face) = min_face {
+        if min_face == 0 {
+            bail!("invalid --min-face 0: expected a face side of at least 1 px");
+        }
+        options.pipeline.detect.min_face = min_face;
+    }
+    Ok(Checkpoint::new(gallery, options)?)
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let footprint = check(&args)?;
-    let key = resolve_key(args.key_file.as_deref(), &args.gallery)?;
-    let gallery = Gallery::open(&args.gallery, &key)?;
-    let options = CheckpointOptions {
-        audit_log: args
-            .audit
-            .as_deref()
-            .map_or(AuditLog::InGallery, |p: &Path| {
-                AuditLog::File(p.to_path_buf())
-            }),
-        audit_policy: AuditPolicy::ChangesOnly,
-        ..CheckpointOptions::default()
+    let checkpoint = match &args.gallery {
+        Some(dir) => Some(checkpoint_from_args(
+            dir,
+            args.key_file.as_deref(),
+            args.audit.as_deref(),
+            args.min_face,
+        )?),
+        None => None,
     };
-    let mut options = options;
-    if let Some(min_face) = args.min_face {
-        if min_face == 0 {
-            anyhow::bail!("invalid --min-face 0: expected a face side of at least 1 px");
-        }
-        options.pipeline.detect.min_face = min_face;
-    }
-    let checkpoint = Checkpoint::new(gallery, options)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
@@ -272,7 +330,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     hri_options.identity.window = args.window;
     hri_options.identity.min_votes = args.votes;
     let mut run = Run {
-        checkpoint: Some(checkpoint),
+        checkpoint,
         hri: None,
         footprint,
         options: hri_options,
@@ -281,6 +339,9 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         frames: 0,
     };
     let limit = args.count.unwrap_or(u64::MAX);
+    if args.ros2.ros2 {
+        return run_ros2(&args, &mut run, fps, json);
+    }
     if let Some(dir) = &args.frames {
         let frames = read_grey_sequence(dir, &Limits::default(), 1)?;
         for (k, frame) in frames.iter().enumerate() {
@@ -313,7 +374,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
                 history: predictor.history_len().max(1),
                 ..Default::default()
             },
-            idle: Duration::from_millis(args.idle),
+            idle: Duration::from_millis(args.idle.unwrap_or(2000)),
             wait: args.wait.map(Duration::from_millis),
         };
         // The socket is read on a thread of its own, so a slow step never stalls it; the
@@ -351,6 +412,25 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `hri --ros2`: the camera topic is the source.
+#[cfg(feature = "ros2")]
+fn run_ros2(args: &Args, run: &mut Run, fps: f32, json: bool) -> anyhow::Result<ExitCode> {
+    let until = super::hri_ros2::Until {
+        count: args.count,
+        idle: args.idle.map(Duration::from_millis),
+        wait: args.wait.map(Duration::from_millis),
+        fps,
+    };
+    super::hri_ros2::run_node(&args.ros2, &args.ros2_topics, run, until, json)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Without the feature `check` has refused --ros2 already.
+#[cfg(not(feature = "ros2"))]
+fn run_ros2(_: &Args, _: &mut Run, _: f32, _: bool) -> anyhow::Result<ExitCode> {
+    bail!("--ros2: this wavegate was built without ROS 2")
 }
 
 #[cfg(test)]

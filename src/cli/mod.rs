@@ -17,6 +17,8 @@ mod fit_boundary;
 mod footprint;
 mod gallery_cmd;
 mod hri;
+#[cfg(feature = "ros2")]
+mod hri_ros2;
 mod identify;
 mod input;
 mod key;
@@ -27,6 +29,7 @@ mod picture;
 mod predict;
 mod progress;
 mod replay;
+mod ros2;
 mod station;
 mod teleop;
 mod verify;

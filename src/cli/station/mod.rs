@@ -11,6 +11,8 @@
 #[cfg(feature = "foxglove")]
 pub mod foxglove;
 pub mod record;
+#[cfg(feature = "ros2")]
+mod ros2;
 pub mod server;
 
 use std::collections::VecDeque;
@@ -25,7 +27,6 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, bail};
 use serde::Serialize;
 use wavegate::SCHEMA_VERSION;
-use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Gallery};
 use wavegate::hri::link::LinkGuard;
 use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::plane::Plane;
@@ -41,7 +42,6 @@ use wavegate::teleop::{
 
 use super::hri::RtpClock;
 use super::out::{errln, outln};
-use super::verify::resolve_key;
 use record::Recorder;
 use server::{PageEvent, PageServer};
 
@@ -145,6 +145,11 @@ pub struct Args {
     /// Votes in the window an id needs to be the answer.
     #[arg(long, value_name = "N", default_value = "3")]
     pub votes: usize,
+    /// ROS 2: the commands also as `cmd_vel`, the force as a wrench.
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
+    #[command(flatten)]
+    pub ros2_topics: super::ros2::StationTopics,
 }
 
 /// The checks of the options that need no file or socket.
@@ -168,13 +173,8 @@ pub(super) fn check(args: &Args) -> anyhow::Result<()> {
             bail!("{flag} {v}: expected a speed above 0 and at most {top}");
         }
     }
-    if args.window == 0 || args.votes == 0 || args.votes > args.window {
-        bail!(
-            "--window {} --votes {}: expected 1 <= votes <= window",
-            args.window,
-            args.votes
-        );
-    }
+    super::hri::check_window(args.window, args.votes)?;
+    args.ros2.check(heading.is_some())?;
     Ok(())
 }
 
@@ -396,6 +396,9 @@ struct Ready {
     page: String,
     listen: SocketAddr,
     cmd_to: Option<SocketAddr>,
+    /// The ROS 2 node with --ros2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ros2: Option<super::ros2::StationNode>,
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
@@ -403,22 +406,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let footprint = args.robot.footprint()?;
     let heading = args.robot.heading()?;
     let checkpoint = match &args.gallery {
-        Some(dir) => {
-            let key = resolve_key(args.key_file.as_deref(), dir)?;
-            let gallery = Gallery::open(dir, &key)?;
-            let mut options = CheckpointOptions {
-                audit_log: args
-                    .audit
-                    .clone()
-                    .map_or(AuditLog::InGallery, AuditLog::File),
-                audit_policy: AuditPolicy::ChangesOnly,
-                ..CheckpointOptions::default()
-            };
-            if let Some(min_face) = args.min_face {
-                options.pipeline.detect.min_face = min_face;
-            }
-            Some(Checkpoint::new(gallery, options)?)
-        }
+        Some(dir) => Some(super::hri::checkpoint_from_args(
+            dir,
+            args.key_file.as_deref(),
+            args.audit.as_deref(),
+            args.min_face,
+        )?),
         None => None,
     };
     let fps = args.fps.unwrap_or(30.0);
@@ -469,7 +462,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         max_linear: args.max_linear,
         max_angular: args.max_angular,
         assist: args.assist == "on",
-        commands: args.cmd_to.is_some(),
+        commands: args.cmd_to.is_some() || args.ros2.ros2,
         gallery: checkpoint.is_some(),
         d0: hri_options.obstacles.force.influence,
         units: "px".into(),
@@ -511,6 +504,18 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     if let Some(f) = &foxglove {
         logs.push(Arc::clone(f) as Arc<dyn SessionLog>);
     }
+    #[cfg(feature = "ros2")]
+    let ros = match args.ros2.ros2 {
+        true => Some(Arc::new(ros2::RosBridge::start(
+            &args.ros2,
+            &args.ros2_topics,
+        )?)),
+        false => None,
+    };
+    #[cfg(feature = "ros2")]
+    if let Some(r) = &ros {
+        logs.push(Arc::clone(r) as Arc<dyn SessionLog>);
+    }
     let receiver = BackgroundReceiver::spawn(args.listen, receiver_options, predictor)
         .with_context(|| format!("--listen {}", args.listen))?;
 
@@ -549,6 +554,10 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         page: format!("http://{http}/"),
         listen: receiver.local_addr(),
         cmd_to: args.cmd_to,
+        #[cfg(feature = "ros2")]
+        ros2: ros.as_ref().map(|r| r.described().clone()),
+        #[cfg(not(feature = "ros2"))]
+        ros2: None,
     };
     if json {
         outln!("{}", serde_json::to_string(&ready)?);
