@@ -102,6 +102,7 @@ pub struct StationTopics {
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct NodePlace {
     /// The node's name.
+    #[serde(rename = "node")]
     pub name: String,
     /// The DDS domain.
     pub domain_id: u16,

@@ -152,7 +152,7 @@ impl RosNode {
         &mut self,
         topic: &str,
         qos: Qos,
-    ) -> Result<ros2_client::Topic, Ros2Error> {
+    ) -> Result<ros2_client::dds::rustdds::Topic, Ros2Error> {
         let name = topic_name(topic)?;
         self.node
             .create_topic(
@@ -240,7 +240,7 @@ impl<T: RosMessage> Publisher<T> {
     pub fn publish(&self, message: T) -> Result<(), Ros2Error> {
         self.inner.publish(message).map_err(|e| Ros2Error::Publish {
             topic: self.topic.clone(),
-            reason: format!("{e:?}"),
+            reason: e.to_string(),
         })
     }
 
