@@ -72,8 +72,10 @@ struct Summary {
     stopped_by: &'static str,
 }
 
-/// The node's publishers.
+/// The node and its publishers. The node comes first: fields drop in order, and the
+/// node's drop lingers for the reliable topics while the publishers still exist.
 struct Outputs {
+    node: RosNode,
     frame_id: String,
     scan: Publisher<LaserScan>,
     force: Publisher<WrenchStamped>,
@@ -117,15 +119,20 @@ pub(super) fn run_node(
         localhost_only: place.localhost_only,
     })?;
     let mut images = node.subscription::<Image>(&topics.image_topic, Qos::SensorData)?;
+    let scan = node.publisher(&topics.scan_topic, Qos::SensorData)?;
+    let force = node.publisher(&ros.force_topic, Qos::Reliable)?;
+    let person = node.publisher(&topics.person_topic, Qos::Reliable)?;
+    let annotated = match &topics.annotated_topic {
+        Some(t) => Some(node.publisher(t, Qos::SensorData)?),
+        None => None,
+    };
     let mut out = Outputs {
+        node,
         frame_id: ros.frame_id.clone(),
-        scan: node.publisher(&topics.scan_topic, Qos::SensorData)?,
-        force: node.publisher(&ros.force_topic, Qos::Reliable)?,
-        person: node.publisher(&topics.person_topic, Qos::Reliable)?,
-        annotated: match &topics.annotated_topic {
-            Some(t) => Some(node.publisher(t, Qos::SensorData)?),
-            None => None,
-        },
+        scan,
+        force,
+        person,
+        annotated,
         published: BTreeMap::new(),
         errors: 0,
     };
@@ -178,7 +185,7 @@ pub(super) fn run_node(
     } else {
         errln!(
             "wavegate hri: ROS 2 node {} on domain {}{}, reading {}",
-            node.name(),
+            out.node.name(),
             place.domain_id,
             if place.localhost_only {
                 " (loopback only)"
@@ -271,7 +278,7 @@ pub(super) fn run_node(
     let summary = Summary {
         message: "summary",
         schema_version: wavegate::SCHEMA_VERSION,
-        node: node.name(),
+        node: out.node.name(),
         images: received,
         stepped,
         refused,

@@ -206,6 +206,18 @@ impl RosNode {
     }
 }
 
+impl Drop for RosNode {
+    /// Lingers [`LINGER`] before leaving the domain: the last message on a reliable topic
+    /// (a stop on `cmd_vel`, the last force) is resent until acknowledged only while its
+    /// writer exists, and `ros2-client` has no call that waits for the acknowledgements.
+    fn drop(&mut self) {
+        std::thread::sleep(LINGER);
+    }
+}
+
+/// How long a node stays after its last message (see [`RosNode`]'s `Drop`).
+pub const LINGER: Duration = Duration::from_millis(200);
+
 fn absolute(topic: &str) -> String {
     if topic.starts_with('/') {
         topic.to_string()
