@@ -967,16 +967,17 @@ fn library_checkpoint_audits_every_decision_or_changes_only() {
     assert_eq!(lines(&g.join("audit.log")).len(), 1);
 }
 
-/// The JSON field names of `verify`, `identify` and `detect` are the README's, in order.
+/// The JSON field names of `verify`, `identify` and `detect` are those `docs/formats.md`
+/// documents, in order.
 #[test]
-fn json_field_names_match_the_readme() {
-    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+fn json_field_names_match_the_formats_guide() {
+    let readme = std::fs::read_to_string(repo().join("docs/formats.md")).unwrap();
     // The documented names: the quoted words of the command's bullet, before the first
     // nested object closes the list for that level.
     let documented = |command: &str| -> Vec<String> {
         let start = readme
             .find(&format!("- `{command} --json`"))
-            .unwrap_or_else(|| panic!("README documents `{command} --json`"));
+            .unwrap_or_else(|| panic!("docs/formats.md documents `{command} --json`"));
         let rest = &readme[start..];
         let end = rest[2..].find("\n- ").map_or(rest.len(), |e| e + 2);
         let bullet = &rest[..end];
@@ -1019,7 +1020,7 @@ fn json_field_names_match_the_readme() {
     let o = verify(&g, KEY, "s35", &data().join("s35/1.pgm"), &audit);
     let mut got = keys(&o);
     got.sort();
-    assert_eq!(got, want, "verify --json vs README");
+    assert_eq!(got, want, "verify --json vs docs/formats.md");
     let o = run(wg(Some(KEY))
         .args(["--json", "identify", "--gallery"])
         .arg(&g)
@@ -1030,7 +1031,7 @@ fn json_field_names_match_the_readme() {
     got.sort();
     let mut want = documented("identify");
     want.sort();
-    assert_eq!(got, want, "identify --json vs README");
+    assert_eq!(got, want, "identify --json vs docs/formats.md");
     assert_eq!(json(&o)["schema_version"], wavegate::SCHEMA_VERSION);
 }
 

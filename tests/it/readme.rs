@@ -1,6 +1,6 @@
-//! Integration tests: the README stays true. Every `$ ` line in its code blocks is run and
-//! must print the lines that follow it; every `wavegate` command line it shows must name a
-//! real subcommand and real flags.
+//! Integration tests: the README and the guides in `docs/` stay true. Every `$ ` line in
+//! their code blocks is run and must print the lines that follow it; every `wavegate`
+//! command line they show must name a real subcommand and real flags.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -9,9 +9,27 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The lines inside the README's fenced code blocks, each block apart.
+/// The README and every guide in `docs/`.
+fn documents() -> Vec<PathBuf> {
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(repo().join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    docs.sort();
+    assert!(docs.len() >= 6, "docs/ holds the guides: {docs:?}");
+    docs.insert(0, repo().join("README.md"));
+    docs
+}
+
+/// The lines inside the documents' fenced code blocks, each block apart.
 fn code_blocks() -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    documents().iter().flat_map(|p| blocks_of(p)).collect()
+}
+
+/// The lines inside one document's fenced code blocks, each block apart.
+fn blocks_of(path: &std::path::Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
     let mut blocks = Vec::new();
     let mut current: Option<Vec<String>> = None;
     for line in text.lines() {
@@ -144,11 +162,12 @@ fn readme_commands_name_real_subcommands_and_flags() {
         };
         let rest: Vec<String> = words(&line[at + "wavegate ".len()..]);
         let Some(first) = rest.first() else { continue };
-        let top =
-            help(&[first]).unwrap_or_else(|| panic!("README: no subcommand `{first}`: {line}"));
+        let top = help(&[first])
+            .unwrap_or_else(|| panic!("README or docs: no subcommand `{first}`: {line}"));
         let (text, path) = match rest.get(1) {
             Some(sub) if top.contains("Commands:") => (
-                help(&[first, sub]).unwrap_or_else(|| panic!("README: no `{first} {sub}`: {line}")),
+                help(&[first, sub])
+                    .unwrap_or_else(|| panic!("README or docs: no `{first} {sub}`: {line}")),
                 format!("{first} {sub}"),
             ),
             _ => (top, first.clone()),
@@ -167,10 +186,13 @@ fn readme_commands_name_real_subcommands_and_flags() {
             }
             assert!(
                 text.contains(&format!("--{name}")),
-                "README: `wavegate {path}` has no --{name}: {line}"
+                "README or docs: `wavegate {path}` has no --{name}: {line}"
             );
         }
         checked += 1;
     }
-    assert!(checked >= 20, "only {checked} README command lines found");
+    assert!(
+        checked >= 20,
+        "only {checked} command lines found in the README and docs"
+    );
 }
