@@ -101,6 +101,10 @@ pub struct Args {
     /// it to notice people further away, at a higher cost per frame.
     #[arg(long, value_name = "PX")]
     pub min_face: Option<u32>,
+    /// The floor map: with --homography FILE --cell M the footprint is in floor metres and
+    /// the clearance, scan and force are measured on the floor, in metres.
+    #[command(flatten)]
+    pub floor: super::floor_args::FloorArgs,
     /// ROS 2: the camera topic in; scan, force, person (and the annotated frame) out.
     #[command(flatten)]
     pub ros2: super::ros2::Ros2Args,
@@ -271,6 +275,13 @@ pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
         bail!("invalid --min-face 0: expected a face side of at least 1 px");
     }
     args.ros2.check(heading.is_some())?;
+    args.floor.check()?;
+    if args.floor.homography.is_some() && (args.out.is_some() || args.ros2_topics.annotated_topic.is_some()) {
+        bail!(
+            "--out and --annotated-topic draw on the image, in pixels; with --homography the \
+             distances are on the floor grid: draw it with `wavegate obstacles -o` instead"
+        );
+    }
     Ok(footprint)
 }
 
@@ -327,6 +338,12 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         ..HriOptions::default()
     };
     hri_options.obstacles.robot.heading = args.robot.heading()?;
+    hri_options.floor = args.floor.spec()?;
+    if hri_options.floor.is_some() {
+        // The influence distance in metres rather than pixels: 1 m, full scale at 25 cm.
+        let law = hri_options.obstacles.force.law;
+        hri_options.obstacles.force = wavegate::robot::ForceOptions::for_influence(law, 1.0);
+    }
     hri_options.identity.window = args.window;
     hri_options.identity.min_votes = args.votes;
     let mut run = Run {

@@ -14,6 +14,7 @@ mod enroll;
 mod eval_edges;
 mod eval_faces;
 mod fit_boundary;
+mod floor_args;
 mod footprint;
 mod gallery_cmd;
 mod hri;

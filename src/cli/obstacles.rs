@@ -8,15 +8,13 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 
-use super::footprint::{FootprintArgs, numbers};
+use super::floor_args::FloorArgs;
+use super::footprint::FootprintArgs;
 use wavegate::imageio::{Limits, read_grey};
 use wavegate::robot::ObstacleMaskOptions;
 use wavegate::robot::RobotOptions;
 use wavegate::robot::render;
 use wavegate::robot::{Combine, ForceLaw, ForceOptions};
-use wavegate::robot::{
-    FloorExtent, FloorGridOptions, FloorMap, FloorPixel, GroundContact, Homography,
-};
 use wavegate::robot::{ForceFilter, SmoothingOptions};
 use wavegate::robot::{ForceSample, HapticDatagram};
 use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
@@ -38,18 +36,6 @@ pub enum CombineArg {
     /// Every scan sector's repulsion, weighted by its angular width (continuous; capped at
     /// the maximum).
     Sectors,
-}
-
-/// The ground-contact rule, as spelled on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ContactArg {
-    /// `lowest` for a perspective homography, `every` for an affine one (a camera looking
-    /// straight down).
-    Auto,
-    /// Only the lowest obstacle pixel of each image column (where an obstacle meets the floor).
-    Lowest,
-    /// Every obstacle pixel below the horizon.
-    Every,
 }
 
 /// Arguments of `wavegate obstacles`.
@@ -126,43 +112,9 @@ pub struct Args {
     )]
     pub points: i64,
 
-    /// Image-to-floor homography file (nine numbers); distances become metres.
-    #[arg(long, value_name = "FILE", requires = "cell")]
-    pub homography: Option<PathBuf>,
-
-    /// Side of one floor grid cell in metres (with --homography).
-    #[arg(
-        long,
-        value_name = "M",
-        requires = "homography",
-        allow_hyphen_values = true
-    )]
-    pub cell: Option<f64>,
-
-    /// The floor rectangle the grid covers, X0,Y0,X1,Y1 in metres (with --homography;
-    /// default: the image's floor footprint, which needs the horizon out of view). It may
-    /// hold the robot where the camera does not see.
-    #[arg(
-        long,
-        value_name = "X0,Y0,X1,Y1",
-        requires = "homography",
-        allow_hyphen_values = true
-    )]
-    pub floor_rect: Option<String>,
-
-    /// A pixel known to see the floor, X,Y (with --homography; default: the bottom centre):
-    /// it decides which side of the horizon is floor.
-    #[arg(
-        long,
-        value_name = "X,Y",
-        requires = "homography",
-        allow_hyphen_values = true
-    )]
-    pub floor_pixel: Option<String>,
-
-    /// Which obstacle pixels are projected onto the floor (with --homography).
-    #[arg(long, value_enum, default_value_t = ContactArg::Auto, requires = "homography")]
-    pub ground_contact: ContactArg,
+    /// The floor map: --homography, --cell, --floor-rect, --floor-pixel, --ground-contact.
+    #[command(flatten)]
+    pub floor: FloorArgs,
 
     /// Write the picture of the distance field (single image only).
     #[arg(short, long, value_name = "FIELD.png", conflicts_with = "frames")]
@@ -300,54 +252,11 @@ fn frame_files(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// The floor grid of `--cell`, `--floor-rect`, `--floor-pixel` and `--ground-contact`.
-fn floor_options(args: &Args, cell: f64) -> anyhow::Result<FloorGridOptions> {
-    let extent = match &args.floor_rect {
-        None => FloorExtent::Image,
-        Some(text) => match numbers("--floor-rect", text, "X0,Y0,X1,Y1")?.as_slice() {
-            &[x0, y0, x1, y1] if x1 > x0 && y1 > y0 => FloorExtent::Rect {
-                x_min: f64::from(x0),
-                y_min: f64::from(y0),
-                x_max: f64::from(x1),
-                y_max: f64::from(y1),
-            },
-            _ => bail!("--floor-rect {text:?}: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1"),
-        },
-    };
-    let mut options = FloorGridOptions::new(cell, extent);
-    if let Some(text) = &args.floor_pixel {
-        match numbers("--floor-pixel", text, "X,Y")?.as_slice() {
-            &[x, y] => {
-                options.floor_pixel = FloorPixel::At {
-                    x: f64::from(x),
-                    y: f64::from(y),
-                }
-            }
-            _ => bail!("--floor-pixel {text:?}: expected X,Y (a pixel that sees the floor)"),
-        }
-    }
-    options.contact = match args.ground_contact {
-        ContactArg::Auto => GroundContact::Auto,
-        ContactArg::Lowest => GroundContact::LowestInColumn,
-        ContactArg::Every => GroundContact::EveryPixel,
-    };
-    Ok(options)
-}
-
 /// Prepares the step for frames of `width × height`.
 fn prepare(args: &Args, width: usize, height: usize) -> anyhow::Result<ObstacleStep> {
-    let floor = match (&args.homography, args.cell) {
-        (Some(path), Some(cell)) => {
-            let text = std::fs::read_to_string(path).map_err(|e| wavegate::Error::io(path, e))?;
-            let h = Homography::parse(&text, path)?;
-            Some(FloorMap::new(
-                &h,
-                width,
-                height,
-                &floor_options(args, cell)?,
-            )?)
-        }
-        _ => None,
+    let floor = match args.floor.spec()? {
+        Some(spec) => Some(spec.map(width, height)?),
+        None => None,
     };
     let options = step_options(args, floor.is_some())?;
     Ok(ObstacleStep::new(
@@ -365,10 +274,8 @@ pub(super) fn check(args: &Args, json: bool) -> anyhow::Result<()> {
         super::picture::check_output(out, json)?;
     }
     args.robot.footprint()?;
-    step_options(args, args.homography.is_some())?;
-    if let Some(cell) = args.cell {
-        floor_options(args, cell)?;
-    }
+    step_options(args, args.floor.homography.is_some())?;
+    args.floor.check()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: expected a positive frame rate", args.fps);
     }

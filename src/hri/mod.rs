@@ -86,6 +86,10 @@ pub struct HriOptions {
     /// Nominal seconds between frames: the force filter's time step on the first frame, or
     /// when a frame's time does not advance on the last one. Default 1/30.
     pub frame_interval: f32,
+    /// The floor map (image to floor homography and grid): with it the footprint is in
+    /// floor metres and every distance, the scan and the force are measured on the floor.
+    /// Default none: image pixels.
+    pub floor: Option<crate::robot::FloorSpec>,
 }
 
 impl Default for HriOptions {
@@ -96,6 +100,7 @@ impl Default for HriOptions {
             identity: IdentityOptions::default(),
             link_loss: LinkLossOptions::default(),
             frame_interval: 1.0 / 30.0,
+            floor: None,
         }
     }
 }
@@ -276,7 +281,11 @@ impl Hri {
                 expected: "a positive time in seconds",
             });
         }
-        let step = ObstacleStep::new(footprint, width, height, None, &options.obstacles)?;
+        let floor = match &options.floor {
+            Some(spec) => Some(spec.map(width, height)?),
+            None => None,
+        };
+        let step = ObstacleStep::new(footprint, width, height, floor, &options.obstacles)?;
         Ok(Hri {
             checkpoint,
             step,
@@ -318,8 +327,8 @@ impl Hri {
         self.obstacle_ws.image_mask()
     }
 
-    /// The distance field of the last frame that arrived (on the obstacle grid: the image's
-    /// pixels, as the loop has no floor map).
+    /// The distance field of the last frame that arrived, on the obstacle grid: the image's
+    /// pixels, or the floor grid's cells with [`HriOptions::floor`].
     pub fn distance_field(&self) -> &crate::robot::DistanceField {
         self.obstacle_ws.field()
     }

@@ -249,6 +249,23 @@ pub enum FloorExtent {
     },
 }
 
+/// A floor map before the image size is known: the homography and the grid's settings
+/// (what a loop keeps until its first frame, then [`FloorSpec::map`]s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloorSpec {
+    /// Image to floor.
+    pub homography: Homography,
+    /// The grid.
+    pub grid: FloorGridOptions,
+}
+
+impl FloorSpec {
+    /// The floor map of `width × height` images.
+    pub fn map(&self, width: usize, height: usize) -> Result<FloorMap> {
+        FloorMap::new(&self.homography, width, height, &self.grid)
+    }
+}
+
 /// The prepared warp of one image size onto one floor grid.
 #[derive(Clone, Debug)]
 pub struct FloorMap {

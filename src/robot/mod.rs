@@ -33,7 +33,8 @@ pub use distance::{
     distance_transform_into,
 };
 pub use floor::{
-    FloorExtent, FloorGridOptions, FloorMap, FloorPixel, FloorWorkspace, GroundContact, Homography,
+    FloorExtent, FloorGridOptions, FloorMap, FloorPixel, FloorSpec, FloorWorkspace, GroundContact,
+    Homography,
     MAX_FLOOR_CELLS,
 };
 pub use footprint::{Footprint, Point};
