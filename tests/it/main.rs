@@ -14,6 +14,8 @@ mod readme;
 mod record;
 mod robot;
 mod robot_cmd;
+#[cfg(feature = "ros2")]
+mod ros2;
 mod scenes;
 mod shared;
 mod station;
