@@ -15,12 +15,15 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+use wavegate::hri::{FrameInfo, Hri, HriOptions};
+use wavegate::imageio::{Limits, read_grey_sequence};
+use wavegate::robot::{Footprint, Heading, Point as GridPoint};
 use wavegate::ros2::msg::{
     BoundingBox2D, Detection2D, Detection2DArray, Header, Image, LaserScan, ObjectHypothesis,
     ObjectHypothesisWithPose, Point, Point2D, Pose, Pose2D, PoseWithCovariance, Quaternion, Time,
@@ -93,6 +96,20 @@ fn isolated(name: &str) -> bool {
     false
 }
 
+/// CLOCK_MONOTONIC in ns, the clock the peer stamps arrivals with (`time.monotonic_ns`).
+fn monotonic_ns() -> i64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec, which we own.
+    assert_eq!(
+        unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) },
+        0
+    );
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+}
+
 // --- the peer ---------------------------------------------------------------------------
 
 fn repo() -> &'static Path {
@@ -154,6 +171,15 @@ impl Peer {
             .line(Duration::from_secs(60))
             .expect("the peer's ready line");
         assert_eq!(line["ready"], "true", "the peer did not match: {line}");
+    }
+
+    /// Every line until the peer exits.
+    fn rest(&mut self, wait: Duration) -> Vec<Value> {
+        let mut all = Vec::new();
+        while let Some(line) = self.line(wait) {
+            all.push(line);
+        }
+        all
     }
 }
 
@@ -820,4 +846,550 @@ fn cyclone_dds_messages_reach_rust_field_for_field() {
         &detections(&p.unwrap()),
     );
     assert_same("Image", &image(&sample_image()), &image(&i.unwrap()));
+}
+
+// --- wavegate hri --ros2 ----------------------------------------------------------------
+
+/// Frame 0's stamp, in seconds (nanoseconds 0): the node's frame time is the stamp minus
+/// the first stamp, so frame k stamped EPOCH + Duration::try_from_secs_f64(k / 30) has the
+/// time `hri --frames` gives it, to the nanosecond.
+const EPOCH: i32 = 1_700_000_000;
+const FPS: f64 = 30.0;
+/// The bundled 128x96 Foreman crops, a robot inside the frame.
+const ROBOT: [&str; 4] = ["--robot", "64,80,6", "--heading", "-90"];
+
+fn foreman_dir() -> PathBuf {
+    repo().join("tests/data/foreman")
+}
+
+fn stamp_of(k: u64) -> Time {
+    let d = Duration::try_from_secs_f64(k as f64 / FPS).expect("a duration");
+    Time {
+        sec: EPOCH + i32::try_from(d.as_secs()).expect("seconds"),
+        nanosec: d.subsec_nanos(),
+    }
+}
+
+fn stamp_in(line: &Value) -> (String, String) {
+    let s = &line["header"]["stamp"];
+    (
+        s["sec"].as_str().unwrap_or("?").to_string(),
+        s["nanosec"].as_str().unwrap_or("?").to_string(),
+    )
+}
+
+fn key(t: &Time) -> (String, String) {
+    (t.sec.to_string(), t.nanosec.to_string())
+}
+
+/// What `hri --frames` prints for the Foreman frames, and the library's scan of each.
+struct Reference {
+    lines: Vec<Value>,
+    scans: Vec<wavegate::robot::PolarScan>,
+}
+
+fn reference() -> Reference {
+    let out = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .args(["--json", "hri", "--frames"])
+        .arg(foreman_dir())
+        .args(ROBOT)
+        .args(["--fps", "30"])
+        .output()
+        .expect("wavegate runs");
+    assert!(
+        out.status.success(),
+        "hri --frames: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(exact_json)
+        .collect();
+    let frames = read_grey_sequence(foreman_dir(), &Limits::default(), 1).expect("the frames");
+    assert_eq!(
+        (lines.len(), frames.len()),
+        (8, 8),
+        "the bundled Foreman frames"
+    );
+    // As src/cli/hri.rs sets the loop up for --fps 30 --heading -90, no gallery.
+    let footprint = Footprint::Circle {
+        centre: GridPoint::new(64.0, 80.0),
+        radius: 6.0,
+    };
+    let mut options = HriOptions {
+        frame_interval: 1.0 / 30.0,
+        ..HriOptions::default()
+    };
+    options.obstacles.robot.heading = Some(Heading::from_degrees(-90.0).expect("a heading"));
+    options.identity.window = 5;
+    options.identity.min_votes = 3;
+    let (w, h) = frames[0].dims();
+    let mut hri = Hri::without_gallery(&footprint, w, h, &options).expect("the loop");
+    let scans = frames
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            hri.step(f, FrameInfo::recorded(k as u64, FPS))
+                .expect("a step");
+            hri.reading().report.scan.clone()
+        })
+        .collect();
+    Reference { lines, scans }
+}
+
+/// What one run of `hri --ros2` said and what the peer saw.
+struct NodeRun {
+    ready: Value,
+    frames: Vec<Value>,
+    summary: Value,
+    stderr: Vec<String>,
+    /// The peer's lines: published, published_bad, topic samples, done.
+    peer: Vec<Value>,
+}
+
+/// `wavegate --json hri --ros2 ... --count 8`, fed by `publish-images` (lockstep, the
+/// scan and force read in the same participant) with `peer_extra` options.
+fn run_hri_node(peer_extra: &[&str]) -> NodeRun {
+    let mut node = Command::new(env!("CARGO_BIN_EXE_wavegate"))
+        .args(["--json", "hri", "--ros2"])
+        .args(ROBOT)
+        .args(["--fps", "30", "--count", "8", "--idle", "60000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("wavegate runs");
+    let stdout = node.stdout.take().expect("stdout");
+    let stderr = node.stderr.take().expect("stderr");
+    let (tx, lines) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let errors = std::thread::spawn(move || {
+        BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+            .collect::<Vec<_>>()
+    });
+    let ready = exact_json(
+        &lines
+            .recv_timeout(Duration::from_secs(60))
+            .expect("the node's ready line"),
+    );
+    let dir = foreman_dir();
+    let mut args = vec!["publish-images", "--frames", dir.to_str().expect("UTF-8")];
+    args.extend(["--rate", "30", "--epoch", "1700000000", "--lockstep"]);
+    args.extend([
+        "--listen",
+        "/wavegate/scan:sensor_msgs/LaserScan:best-effort",
+    ]);
+    args.extend([
+        "--listen",
+        "/wavegate/force:geometry_msgs/WrenchStamped:reliable",
+    ]);
+    args.extend(["--after", "0.5"]);
+    args.extend_from_slice(peer_extra);
+    let mut peer = Peer::start(&args);
+    peer.ready();
+    let peer_lines = peer.rest(Duration::from_secs(120));
+    let status = node.wait().expect("the node exits");
+    let stderr = errors.join().expect("stderr read");
+    assert!(
+        status.success(),
+        "hri --ros2: {status}\n{}",
+        stderr.join("\n")
+    );
+    let mut out: Vec<Value> = lines.try_iter().map(|l| exact_json(&l)).collect();
+    let summary = out.pop().expect("the summary line");
+    NodeRun {
+        ready,
+        frames: out,
+        summary,
+        stderr,
+        peer: peer_lines,
+    }
+}
+
+/// Checks the node's answers to the 8 Foreman frames against `hri --frames` and the
+/// library; returns how many the peer had to wait for (none expected) for the report.
+fn check_answers(run: &NodeRun, reference: &Reference, what: &str) {
+    // The peer stamped the frames as Rust's Duration does (a precondition of the rest).
+    let published: Vec<&Value> = run
+        .peer
+        .iter()
+        .filter(|l| l.get("published").is_some())
+        .collect();
+    assert_eq!(
+        published.len(),
+        8,
+        "{what}: the peer published {}",
+        published.len()
+    );
+    for (k, line) in published.iter().enumerate() {
+        let s = &line["stamp"];
+        assert_eq!(
+            (s["sec"].as_str().unwrap(), s["nanosec"].as_str().unwrap()),
+            (
+                stamp_of(k as u64).sec.to_string().as_str(),
+                stamp_of(k as u64).nanosec.to_string().as_str()
+            ),
+            "{what}: the peer's stamp of frame {k}"
+        );
+    }
+    // The JSON lines: the same objects as hri --frames prints (all but the step time).
+    assert_eq!(run.frames.len(), 8, "{what}: {:?}", run.frames);
+    for (k, (got, want)) in run.frames.iter().zip(&reference.lines).enumerate() {
+        let (mut got, mut want) = (got.clone(), want.clone());
+        got.as_object_mut().unwrap().remove("ms");
+        want.as_object_mut().unwrap().remove("ms");
+        assert_eq!(
+            got, want,
+            "{what}: frame {k}'s line differs from hri --frames'"
+        );
+    }
+    let samples = |topic: &str| -> BTreeMap<(String, String), Value> {
+        run.peer
+            .iter()
+            .filter(|l| l["topic"] == topic)
+            .map(|l| (stamp_in(&l["msg"]), l["msg"].clone()))
+            .collect()
+    };
+    let scans = samples("/wavegate/scan");
+    let forces = samples("/wavegate/force");
+    for k in 0..8u64 {
+        let header = Header {
+            stamp: stamp_of(k),
+            frame_id: "base_link".into(),
+        };
+        let polar = &reference.scans[k as usize];
+        let scan = LaserScan {
+            header: header.clone(),
+            angle_min: polar.angle_min,
+            angle_max: polar.angle_max,
+            angle_increment: polar.angle_increment,
+            time_increment: 0.0,
+            scan_time: 1.0 / 30.0f32,
+            range_min: polar.range_min,
+            range_max: polar.range_max,
+            ranges: polar.ranges.clone(),
+            intensities: vec![],
+        };
+        let got = scans
+            .get(&key(&header.stamp))
+            .unwrap_or_else(|| panic!("{what}: no scan for frame {k}"));
+        assert_same_json(
+            &format!("{what}: frame {k}'s LaserScan"),
+            &laser_scan(&scan),
+            got,
+        );
+        // The force exactly as hri --frames prints it (an f32, widened).
+        let printed = &reference.lines[k as usize]["force"];
+        let component = |c: &str| -> f64 {
+            let text = printed[c].as_str().expect("a number");
+            f64::from(text.parse::<f32>().expect("an f32"))
+        };
+        let wrench = WrenchStamped {
+            header: header.clone(),
+            wrench: Wrench {
+                force: Vector3 {
+                    x: component("fx"),
+                    y: component("fy"),
+                    z: 0.0,
+                },
+                torque: Vector3::default(),
+            },
+        };
+        let got = forces
+            .get(&key(&header.stamp))
+            .unwrap_or_else(|| panic!("{what}: no force for frame {k}"));
+        let mut differences = Vec::new();
+        diff_json(
+            "WrenchStamped",
+            &wrench_stamped(&wrench),
+            got,
+            &mut differences,
+        );
+        if !differences.is_empty() {
+            // Report by how much, in units in the last place of the f32 printed.
+            for (c, axis) in [("fx", "x"), ("fy", "y")] {
+                let want = component(c);
+                let got: f64 = got["wrench"]["force"][axis]
+                    .as_str()
+                    .unwrap()
+                    .parse()
+                    .unwrap();
+                eprintln!(
+                    "{what}: frame {k} force.{axis} {got:e} vs printed {want:e}: {:.3} f32 ulps",
+                    (got - want)
+                        / f64::from(f32::EPSILON * (want.abs() as f32).max(f32::MIN_POSITIVE))
+                );
+            }
+            panic!(
+                "{what}: frame {k}'s force differs:\n  {}",
+                differences.join("\n  ")
+            );
+        }
+    }
+    let extra_scans = scans.len().saturating_sub(8);
+    assert_eq!(
+        extra_scans, 0,
+        "{what}: answers to images not sent: {scans:?}"
+    );
+}
+
+#[test]
+fn hri_node_answers_each_image_as_hri_frames_does() {
+    if !isolated("hri_node_answers_each_image_as_hri_frames_does") {
+        return;
+    }
+    let reference = reference();
+    for encoding in ["mono8", "rgb8", "bgr8", "yuyv"] {
+        let started = Instant::now();
+        let run = run_hri_node(&["--encoding", encoding]);
+        let what = format!("hri --ros2 ({encoding})");
+        let r = &run.ready;
+        assert_eq!(r["message"], "ready", "{r}");
+        assert_eq!(r["schema_version"], "1", "{r}");
+        assert_eq!(r["node"], "wavegate_hri", "{r}");
+        assert_eq!(r["domain_id"], "0", "{r}");
+        assert_eq!(r["localhost_only"], "false", "{r}");
+        assert_eq!(
+            r["subscribed"],
+            serde_json::json!([{"topic": "/camera/image_raw", "type": "sensor_msgs/Image",
+                                "qos": "sensor-data"}]),
+            "{r}"
+        );
+        let publishing: Vec<(&str, &str, &str)> = r["publishing"]
+            .as_array()
+            .expect("publishing")
+            .iter()
+            .map(|e| {
+                (
+                    e["topic"].as_str().unwrap(),
+                    e["type"].as_str().unwrap(),
+                    e["qos"].as_str().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            publishing,
+            [
+                ("/wavegate/scan", "sensor_msgs/LaserScan", "sensor-data"),
+                ("/wavegate/force", "geometry_msgs/WrenchStamped", "reliable"),
+                (
+                    "/wavegate/person",
+                    "vision_msgs/Detection2DArray",
+                    "reliable"
+                ),
+            ],
+            "{r}"
+        );
+        check_answers(&run, &reference, &what);
+        let s = &run.summary;
+        assert_eq!(s["message"], "summary", "{s}");
+        assert_eq!(
+            (&s["images"], &s["stepped"]),
+            (&"8".into(), &"8".into()),
+            "{s}"
+        );
+        assert_eq!(s["refused"], serde_json::json!({}), "{s}");
+        assert_eq!(s["malformed"], "0", "{s}");
+        assert_eq!(s["publish_errors"], "0", "{s}");
+        assert!(run.stderr.is_empty(), "{what} said: {:?}", run.stderr);
+        eprintln!(
+            "figure: {what}: 8 images answered in lockstep in {:.0} ms (node start included)",
+            started.elapsed().as_secs_f64() * 1e3
+        );
+    }
+}
+
+#[test]
+fn hri_node_refuses_bad_images_in_one_line_each_and_goes_on() {
+    if !isolated("hri_node_refuses_bad_images_in_one_line_each_and_goes_on") {
+        return;
+    }
+    let reference = reference();
+    // The three bad images come between frames 3 and 4.
+    let run = run_hri_node(&["--encoding", "mono8", "--bad-before", "4"]);
+    let bad: Vec<&str> = run
+        .peer
+        .iter()
+        .filter_map(|l| l.get("published_bad").and_then(Value::as_str))
+        .collect();
+    assert_eq!(bad, ["data-length", "encoding", "too-large"]);
+    // Refusals do not move the node's clock: frames 4..7 are answered as without them.
+    check_answers(&run, &reference, "hri --ros2 with bad images");
+    let s = &run.summary;
+    assert_eq!(
+        (&s["images"], &s["stepped"]),
+        (&"11".into(), &"8".into()),
+        "{s}"
+    );
+    assert_eq!(
+        s["refused"],
+        serde_json::json!({"data-length": "1", "encoding": "1", "too-large": "1"}),
+        "{s}"
+    );
+    assert_eq!(s["malformed"], "0", "{s}");
+    assert_eq!(
+        run.stderr.len(),
+        3,
+        "one line per refused image: {:?}",
+        run.stderr
+    );
+    for (line, names) in run.stderr.iter().zip([
+        ["image 4 ", "12283 bytes of data"],
+        ["image 5 ", "\"mono16\""],
+        ["image 6 ", "20000x20000"],
+    ]) {
+        assert!(line.contains("refused"), "{line}");
+        for n in names {
+            assert!(line.contains(n), "{line:?} does not say {n:?}");
+        }
+    }
+}
+
+// --- wavegate station --ros2 ------------------------------------------------------------
+
+fn is_zero_twist(msg: &Value) -> bool {
+    ["linear", "angular"].iter().all(|part| {
+        ["x", "y", "z"].iter().all(|axis| {
+            msg[*part][*axis]
+                .as_str()
+                .and_then(|s| s.parse::<f64>().ok())
+                == Some(0.0)
+        })
+    })
+}
+
+/// A station with --ros2, the peer on cmd_vel and force, the Foreman stream and a page:
+/// the enable held (drive twists), released (a zero twist), held, the page closed (a zero
+/// twist). `cycles` press-and-close rounds, one page each; returns the close -> zero
+/// twist times (ms).
+fn station_close_cycles(cycles: usize) -> Vec<f64> {
+    use crate::station::{Page, Station, send};
+    let station = Station::start_with(&[
+        "--robot",
+        "64,80,8",
+        "--heading",
+        "90",
+        "--deadline",
+        "100",
+        "--ros2",
+    ]);
+    let mut peer = Peer::start(&[
+        "listen",
+        "--seconds",
+        "600",
+        "--topic",
+        "/cmd_vel:geometry_msgs/Twist:reliable",
+        "--topic",
+        "/wavegate/force:geometry_msgs/WrenchStamped:reliable",
+    ]);
+    peer.ready();
+    let sender = send(station.listen, 150 + 90 * cycles);
+    let mut twists: Vec<(i64, Value)> = Vec::new();
+    let mut forces = 0;
+    let mut drain = |peer: &mut Peer, wait: Duration, twists: &mut Vec<(i64, Value)>| {
+        let until = Instant::now() + wait;
+        while let Some(l) = peer.line(until.saturating_duration_since(Instant::now())) {
+            match l["topic"].as_str() {
+                Some("/cmd_vel") => twists.push((
+                    l["mono_ns"].as_str().unwrap().parse().unwrap(),
+                    l["msg"].clone(),
+                )),
+                Some("/wavegate/force") => forces += 1,
+                _ => {}
+            }
+        }
+    };
+    let mut figures = Vec::new();
+    for cycle in 0..cycles {
+        let (mut page, hello) = Page::open(station.http);
+        assert_eq!(hello["commands"], true, "{hello}");
+        let waiting = Instant::now();
+        while page.states.is_empty() {
+            assert!(
+                waiting.elapsed() < Duration::from_secs(20),
+                "no frame reached the page"
+            );
+            page.hold(0.0, false, Duration::from_millis(50));
+        }
+        page.hold(0.0, false, Duration::from_millis(200));
+        twists.clear();
+        page.hold(0.3, true, Duration::from_millis(500));
+        drain(&mut peer, Duration::from_millis(100), &mut twists);
+        let driving = std::mem::take(&mut twists);
+        assert!(
+            driving.iter().any(|(_, m)| !is_zero_twist(m)),
+            "cycle {cycle}: no non-zero twist while the enable was held: {driving:?}"
+        );
+        for (_, m) in &driving {
+            let x: f64 = m["linear"]["x"].as_str().unwrap().parse().unwrap();
+            assert!((0.0..=0.3 + 1e-6).contains(&x), "cycle {cycle}: {m}");
+        }
+        page.hold(0.3, false, Duration::from_millis(300));
+        drain(&mut peer, Duration::from_millis(200), &mut twists);
+        let released = std::mem::take(&mut twists);
+        assert!(
+            released.last().is_some_and(|(_, m)| is_zero_twist(m)),
+            "cycle {cycle}: no zero twist on release: {released:?}"
+        );
+        page.hold(0.2, true, Duration::from_millis(300));
+        drain(&mut peer, Duration::ZERO, &mut twists);
+        twists.clear();
+        let closed_at = monotonic_ns();
+        page.close();
+        drain(&mut peer, Duration::from_millis(1000), &mut twists);
+        let zero = twists
+            .iter()
+            .find(|(at, m)| *at >= closed_at && is_zero_twist(m))
+            .unwrap_or_else(|| {
+                panic!("cycle {cycle}: no zero twist after the page closed: {twists:?}")
+            });
+        assert!(
+            twists.last().is_some_and(|(_, m)| is_zero_twist(m)),
+            "cycle {cycle}: the robot was left moving: {twists:?}"
+        );
+        let ms = (zero.0 - closed_at) as f64 / 1e6;
+        eprintln!("figure: station --ros2 page closed -> zero cmd_vel at the peer {ms:.2} ms");
+        figures.push(ms);
+    }
+    drain(&mut peer, Duration::ZERO, &mut twists);
+    assert!(forces > 0, "no force on /wavegate/force");
+    let summary = station.terminate();
+    assert_eq!(summary["stopped_by"], "signal", "{summary}");
+    let _ = sender.join();
+    figures
+}
+
+#[test]
+fn station_node_sends_twists_and_a_zero_twist_when_the_page_closes() {
+    if !isolated("station_node_sends_twists_and_a_zero_twist_when_the_page_closes") {
+        return;
+    }
+    station_close_cycles(1);
+}
+
+/// The figure for the note: page close -> zero cmd_vel at the peer, several runs
+/// (`cargo test --release --features ros2 --test it ros2 -- --ignored --nocapture`).
+#[test]
+#[ignore = "a measurement: run by hand"]
+fn station_node_close_to_zero_twist_figures() {
+    if !isolated("station_node_close_to_zero_twist_figures") {
+        return;
+    }
+    let mut ms = station_close_cycles(8);
+    ms.sort_by(f64::total_cmp);
+    eprintln!(
+        "figure: page closed -> zero cmd_vel, {} runs: min {:.2} median {:.2} max {:.2} ms; load {}",
+        ms.len(),
+        ms[0],
+        ms[ms.len() / 2],
+        ms[ms.len() - 1],
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+    );
 }

@@ -134,7 +134,7 @@ impl Drop for Station {
 }
 
 /// `wavegate teleop send` of the Foreman frames, `count` frames at 30 fps, on a thread.
-fn send(to: SocketAddr, count: usize) -> std::thread::JoinHandle<()> {
+pub(crate) fn send(to: SocketAddr, count: usize) -> std::thread::JoinHandle<()> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/foreman");
     std::thread::spawn(move || {
         let out = Command::new(env!("CARGO_BIN_EXE_wavegate"))
@@ -152,16 +152,16 @@ fn send(to: SocketAddr, count: usize) -> std::thread::JoinHandle<()> {
 }
 
 /// The operator's page, played by a WebSocket client.
-struct Page {
+pub(crate) struct Page {
     ws: WebSocket<MaybeTlsStream<TcpStream>>,
     seq: u64,
-    states: Vec<serde_json::Value>,
+    pub(crate) states: Vec<serde_json::Value>,
     frames: Vec<wavegate::station::wire::DecodedFrame>,
     commands: Vec<serde_json::Value>,
 }
 
 impl Page {
-    fn open(http: SocketAddr) -> (Page, serde_json::Value) {
+    pub(crate) fn open(http: SocketAddr) -> (Page, serde_json::Value) {
         let (mut ws, _) =
             tungstenite::connect(format!("ws://{http}/ws")).expect("the page's WebSocket");
         if let MaybeTlsStream::Plain(s) = ws.get_mut() {
@@ -189,7 +189,7 @@ impl Page {
     }
 
     /// Reads what came for `time`.
-    fn pump(&mut self, time: Duration) {
+    pub(crate) fn pump(&mut self, time: Duration) {
         let end = Instant::now() + time;
         while Instant::now() < end {
             match self.ws.read() {
@@ -234,7 +234,7 @@ impl Page {
     }
 
     /// Holds the input for `time`, resending it every 50 ms as the page does.
-    fn hold(&mut self, linear: f32, enable: bool, time: Duration) {
+    pub(crate) fn hold(&mut self, linear: f32, enable: bool, time: Duration) {
         let end = Instant::now() + time;
         while Instant::now() < end {
             self.input(linear, enable);
@@ -242,7 +242,7 @@ impl Page {
         }
     }
 
-    fn close(mut self) {
+    pub(crate) fn close(mut self) {
         let _ = self.ws.close(None);
         let _ = self.ws.flush();
     }
