@@ -516,15 +516,19 @@ def cmd_publish_images(args):
     the same participant reads those topics (their readers exist before the first image)
     and prints their samples as `listen` does; --lockstep publishes the next frame only
     once every listened topic has answered this one (matched by header stamp; at most
-    --answer-timeout s). --bad-before K publishes the three images of `bad_images` before
+    --answer-timeout s), sending it again (at most --retries times) when nothing at all
+    answered it. --bad-before K publishes the three images of `bad_images` before
     frame K. Prints {"ready":true} after the matches, {"published":k,"stamp":..,"mono_ns":..}
     per image, listens --after s more, then {"done":true,...}.
     """
     frames = load_frames(args.frames, args.size)
     peer = Peer(args.domain)
-    peer.writer(TopicSpec(args.topic, "sensor_msgs/Image", False))
+    # The readers first: a node learns of them before it learns of the image writer, so
+    # its best-effort writers know them by the time it takes the first image (discovery
+    # is not symmetric: our readers matching its writers does not mean the reverse).
     for spec in args.listen:
         peer.reader(spec)
+    peer.writer(TopicSpec(args.topic, "sensor_msgs/Image", False))
     if not peer.wait_matched(args.match_timeout):
         return 1
     period = 1.0 / args.rate
@@ -560,10 +564,19 @@ def cmd_publish_images(args):
         peer.write(args.topic, image)
         emit({"published": k, "stamp": to_plain(s), "mono_ns": mono})
         if args.lockstep and peer.readers:
-            end = time.monotonic() + args.answer_timeout
             want = {spec.name for spec, _ in peer.readers}
-            while answered.get((s.sec, s.nanosec), set()) != want and time.monotonic() < end:
-                note(peer.take(0.05))
+            for attempt in range(1 + args.retries):
+                if attempt:
+                    # No answer at all: the node never took the image (a best-effort sample
+                    # sent before its reader knew our writer is dropped), so sending it
+                    # again cannot step it twice.
+                    peer.write(args.topic, image)
+                    emit({"republished": k, "stamp": to_plain(s), "mono_ns": time.monotonic_ns()})
+                end = time.monotonic() + args.answer_timeout
+                while answered.get((s.sec, s.nanosec), set()) != want and time.monotonic() < end:
+                    note(peer.take(0.05))
+                if answered.get((s.sec, s.nanosec)):
+                    break
             start = time.monotonic() - (k + 1) * period  # the schedule restarts after the answer
     end = time.monotonic() + args.after
     while time.monotonic() < end and peer.readers:
@@ -596,11 +609,11 @@ def cmd_bench(args):
     ready = json.loads(node.stdout.readline())
     assert ready.get("message") == "ready", ready
     peer = Peer(args.domain, echo=False)
-    peer.writer(TopicSpec("/camera/image_raw", "sensor_msgs/Image", False))
     for name, type_name, reliable in [("/wavegate/scan", "sensor_msgs/LaserScan", False),
                                       ("/wavegate/force", "geometry_msgs/WrenchStamped", True),
                                       ("/wavegate/person", "vision_msgs/Detection2DArray", True)]:
         peer.reader(TopicSpec(name, type_name, reliable))
+    peer.writer(TopicSpec("/camera/image_raw", "sensor_msgs/Image", False))  # after them
     if not peer.wait_matched(args.match_timeout):
         node.kill()
         return 1
@@ -701,7 +714,8 @@ def main(argv=None):
     s.add_argument("--count", type=int)
     s.add_argument("--listen", type=topic_spec, action="append", default=[])
     s.add_argument("--lockstep", action="store_true")
-    s.add_argument("--answer-timeout", type=float, default=10.0)
+    s.add_argument("--answer-timeout", type=float, default=2.0)
+    s.add_argument("--retries", type=int, default=5)
     s.add_argument("--bad-before", type=int, default=-1)
     s.add_argument("--after", type=float, default=1.0)
     s.set_defaults(run=cmd_publish_images)

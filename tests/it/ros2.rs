@@ -1057,6 +1057,18 @@ fn check_answers(run: &NodeRun, reference: &Reference, what: &str) {
     };
     let scans = samples("/wavegate/scan");
     let forces = samples("/wavegate/force");
+    // One answer per image: none stepped twice (a frame is sent again only when nothing
+    // answered it), none lost (the force is reliable; a scan lost is reported here).
+    for topic in ["/wavegate/scan", "/wavegate/force"] {
+        let n = run.peer.iter().filter(|l| l["topic"] == topic).count();
+        assert_eq!(n, 8, "{what}: {n} messages on {topic} for 8 images");
+    }
+    let again = run
+        .peer
+        .iter()
+        .filter(|l| l.get("republished").is_some())
+        .count();
+    eprintln!("figure: {what}: {again} images sent again (dropped before the node knew the peer)");
     for k in 0..8u64 {
         let header = Header {
             stamp: stamp_of(k),
