@@ -71,7 +71,14 @@ fn isolated(name: &str) -> bool {
     let out = Command::new("unshare")
         .args(["--net", "sh", "-c", setup])
         .arg(&exe)
-        .args([&test, "--exact", "--nocapture", "--test-threads=1"])
+        // --include-ignored: the measurements (ignored tests) run when asked for.
+        .args([
+            &test,
+            "--exact",
+            "--include-ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(NETNS_ENV, "1")
         .stdin(Stdio::null())
         .output()
