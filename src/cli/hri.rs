@@ -276,7 +276,9 @@ pub(super) fn check(args: &Args) -> anyhow::Result<Footprint> {
     }
     args.ros2.check(heading.is_some())?;
     args.floor.check()?;
-    if args.floor.homography.is_some() && (args.out.is_some() || args.ros2_topics.annotated_topic.is_some()) {
+    if args.floor.homography.is_some()
+        && (args.out.is_some() || args.ros2_topics.annotated_topic.is_some())
+    {
         bail!(
             "--out and --annotated-topic draw on the image, in pixels; with --homography the \
              distances are on the floor grid: draw it with `wavegate obstacles -o` instead"

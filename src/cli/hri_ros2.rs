@@ -14,7 +14,7 @@ use wavegate::plane::Plane;
 use wavegate::ros2::convert;
 use wavegate::ros2::image::grey_into;
 use wavegate::ros2::msg::{Detection2DArray, Header, Image, LaserScan, WrenchStamped};
-use wavegate::ros2::node::{NodeSettings, Publisher, Qos, Received, RosNode};
+use wavegate::ros2::node::{NodeSettings, Publisher, Qos, RosNode};
 use wavegate::teleop::FrameKind;
 
 use super::hri::Run;
@@ -57,10 +57,12 @@ struct Summary {
     message: &'static str,
     schema_version: u32,
     node: String,
-    /// Images received (stepped or refused).
+    /// Images received (stepped, skipped or refused).
     images: u64,
     /// Images stepped and answered.
     stepped: u64,
+    /// Images passed over for a newer one while the loop was busy.
+    skipped: u64,
     /// Refused images by kind (`encoding`, `step`, `data-length`, `too-large`, `empty`,
     /// `size-change`).
     refused: BTreeMap<&'static str, u64>,
@@ -199,7 +201,7 @@ pub(super) fn run_node(
     let mut clock = StampClock::new(until.fps);
     let mut grey = Plane::new(0, 0);
     let mut size: Option<(usize, usize)> = None;
-    let (mut received, mut stepped, mut malformed) = (0u64, 0u64, 0u64);
+    let (mut received, mut stepped, mut malformed, mut skipped) = (0u64, 0u64, 0u64, 0u64);
     let mut refused: BTreeMap<&'static str, u64> = BTreeMap::new();
     let started = Instant::now();
     let mut last_image: Option<Instant> = None;
@@ -210,23 +212,22 @@ pub(super) fn run_node(
         if until.count.is_some_and(|n| stepped >= n) {
             break "count";
         }
-        let image = match images.next(Duration::from_millis(100)) {
-            Received::Message(image) => image,
-            Received::Malformed(reason) => {
-                malformed += 1;
-                errln!(
-                    "wavegate hri: a sample on {} did not decode: {reason}",
-                    images.topic()
-                );
-                continue;
-            }
-            Received::TimedOut => {
-                let now = Instant::now();
-                match last_image {
-                    Some(at) if until.idle.is_some_and(|d| now - at >= d) => break "idle",
-                    None if until.wait.is_some_and(|d| now - started >= d) => break "wait",
-                    _ => continue,
-                }
+        let drained = images.drain(Duration::from_millis(100));
+        for reason in &drained.malformed {
+            errln!(
+                "wavegate hri: a sample on {} did not decode: {reason}",
+                images.topic()
+            );
+        }
+        malformed += drained.malformed.len() as u64;
+        skipped += drained.skipped;
+        received += drained.skipped;
+        let Some(image) = drained.newest else {
+            let now = Instant::now();
+            match last_image {
+                Some(at) if until.idle.is_some_and(|d| now - at >= d) => break "idle",
+                None if until.wait.is_some_and(|d| now - started >= d) => break "wait",
+                _ => continue,
             }
         };
         received += 1;
@@ -278,9 +279,10 @@ pub(super) fn run_node(
     let summary = Summary {
         message: "summary",
         schema_version: wavegate::SCHEMA_VERSION,
-        node: out.node.name(),
+        node: place.name.clone(),
         images: received,
         stepped,
+        skipped,
         refused,
         malformed,
         published: out.published,
@@ -291,9 +293,10 @@ pub(super) fn run_node(
         outln!("{}", serde_json::to_string(&summary)?);
     } else {
         errln!(
-            "wavegate hri: {} images, {} answered, {} refused, {} malformed; stopped by {}",
+            "wavegate hri: {} images, {} answered, {} skipped, {} refused, {} malformed; stopped by {}",
             summary.images,
             summary.stepped,
+            summary.skipped,
             summary.refused.values().sum::<u64>(),
             summary.malformed,
             summary.stopped_by

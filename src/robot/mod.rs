@@ -34,8 +34,7 @@ pub use distance::{
 };
 pub use floor::{
     FloorExtent, FloorGridOptions, FloorMap, FloorPixel, FloorSpec, FloorWorkspace, GroundContact,
-    Homography,
-    MAX_FLOOR_CELLS,
+    Homography, MAX_FLOOR_CELLS,
 };
 pub use footprint::{Footprint, Point};
 pub use force::{Combine, Force, ForceLaw, ForceOptions, ForceWorkspace};

@@ -215,8 +215,10 @@ impl Drop for RosNode {
     }
 }
 
-/// How long a node stays after its last message (see [`RosNode`]'s `Drop`).
-pub const LINGER: Duration = Duration::from_millis(200);
+/// How long a node stays after its last message (see [`RosNode`]'s `Drop`): a reliable
+/// writer resends an unacknowledged sample after its heartbeat period; 200 ms lost the
+/// last force in 1 of 8 test runs.
+pub const LINGER: Duration = Duration::from_millis(500);
 
 fn absolute(topic: &str) -> String {
     if topic.starts_with('/') {
@@ -273,6 +275,17 @@ pub enum Received<T> {
     TimedOut,
 }
 
+/// What [`Subscription::drain`] found.
+#[derive(Debug)]
+pub struct Drained<T> {
+    /// The newest message, if any came.
+    pub newest: Option<T>,
+    /// Older messages passed over.
+    pub skipped: u64,
+    /// Why each sample that did not decode was refused.
+    pub malformed: Vec<String>,
+}
+
 /// Receives `T` from one topic.
 pub struct Subscription<T> {
     inner: ros2_client::Subscription<T>,
@@ -307,6 +320,48 @@ impl<T: RosMessage + 'static> Subscription<T> {
             if self.poll.poll(&mut self.events, Some(left)).is_err() {
                 std::thread::sleep(left.min(Duration::from_millis(5)));
             }
+        }
+    }
+
+    /// The newest message, waiting at most `wait` for one, and how many older ones it
+    /// passed over: a loop slower than its camera answers the latest frame rather than
+    /// falling further behind (as the RTP receiver hands over its newest frame).
+    pub fn newest(&mut self, wait: Duration) -> (Received<T>, u64) {
+        let mut got = self.next(wait);
+        let mut skipped = 0;
+        while let Received::Message(_) = got {
+            match self.next(Duration::ZERO) {
+                Received::TimedOut => break,
+                newer => {
+                    skipped += 1;
+                    got = newer;
+                }
+            }
+        }
+        (got, skipped)
+    }
+
+    /// Everything that has arrived, waiting at most `wait` for the first sample: the
+    /// newest message, how many older ones it passed over, and the samples that did not
+    /// decode. A loop slower than its camera so answers the latest frame rather than
+    /// falling further behind (as the RTP receiver hands over its newest frame).
+    pub fn drain(&mut self, wait: Duration) -> Drained<T> {
+        let mut drained = Drained {
+            newest: None,
+            skipped: 0,
+            malformed: Vec::new(),
+        };
+        let mut wait = wait;
+        loop {
+            match self.next(wait) {
+                Received::Message(m) => {
+                    drained.skipped += u64::from(drained.newest.is_some());
+                    drained.newest = Some(m);
+                }
+                Received::Malformed(reason) => drained.malformed.push(reason),
+                Received::TimedOut => return drained,
+            }
+            wait = Duration::ZERO;
         }
     }
 
