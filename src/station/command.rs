@@ -5,6 +5,8 @@
 //! counter-clockwise seen from above in rad/s, as in `geometry_msgs/Twist`'s `linear.x`
 //! and `angular.z`.
 
+use std::time::Duration;
+
 use serde::{Deserialize, Serialize};
 
 /// The operator's input as the page sends it (`{"type": "input", ...}` on the WebSocket):
@@ -75,4 +77,52 @@ pub struct CommandDatagram {
     pub assist: f32,
     /// The operator input it answers (`None` in a stop the station decided on its own).
     pub operator_seq: Option<u64>,
+}
+
+impl CommandDatagram {
+    /// A stop: zero velocity, `stop: true`, no shared control (`assist` 1), this build's
+    /// schema. The station's gate and the robot's watchdog both send one; only the caller
+    /// knows the `seq` and whether an operator input asked for it.
+    pub fn stop(
+        seq: u64,
+        time: Duration,
+        reason: CommandReason,
+        operator_seq: Option<u64>,
+    ) -> CommandDatagram {
+        CommandDatagram {
+            schema_version: crate::SCHEMA_VERSION,
+            seq,
+            time: time.as_secs_f64(),
+            linear: 0.0,
+            angular: 0.0,
+            stop: true,
+            reason,
+            assist: 1.0,
+            operator_seq,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stop_has_zero_velocity_and_no_assist() {
+        let stop = CommandDatagram::stop(
+            7,
+            Duration::from_millis(1500),
+            CommandReason::Released,
+            Some(3),
+        );
+        let json = serde_json::to_string(&stop).expect("a datagram serialises");
+        assert_eq!(
+            json,
+            format!(
+                "{{\"schema_version\":{},\"seq\":7,\"time\":1.5,\"linear\":0.0,\"angular\":0.0,\
+                 \"stop\":true,\"reason\":\"released\",\"assist\":1.0,\"operator_seq\":3}}",
+                crate::SCHEMA_VERSION
+            )
+        );
+    }
 }

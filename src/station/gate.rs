@@ -501,17 +501,7 @@ impl CommandGate {
             // Not stops the gate makes.
             CommandReason::Drive | CommandReason::Watchdog => {}
         }
-        CommandDatagram {
-            schema_version: crate::SCHEMA_VERSION,
-            seq: self.next_seq(),
-            time: now.as_secs_f64(),
-            linear: 0.0,
-            angular: 0.0,
-            stop: true,
-            reason,
-            assist: 1.0,
-            operator_seq,
-        }
+        CommandDatagram::stop(self.next_seq(), now, reason, operator_seq)
     }
 }
 

@@ -285,17 +285,7 @@ impl RobotWatchdog {
 
     fn stop(&mut self, reason: CommandReason, now: Duration) -> CommandDatagram {
         self.moving = false;
-        CommandDatagram {
-            schema_version: crate::SCHEMA_VERSION,
-            seq: self.last_seq.unwrap_or(0),
-            time: now.as_secs_f64(),
-            linear: 0.0,
-            angular: 0.0,
-            stop: true,
-            reason,
-            assist: 1.0,
-            operator_seq: None,
-        }
+        CommandDatagram::stop(self.last_seq.unwrap_or(0), now, reason, None)
     }
 }
 
