@@ -93,6 +93,34 @@ fn refused(file: &Path, extra: &[&str], expected: &str) {
     );
 }
 
+/// Runs `wavegate replay` on `file` at `speed` with no page (`--start now`) to its end; it
+/// must succeed within 60 s. Its `--json` summary.
+fn replay_to_the_end(file: &Path, speed: &str) -> Value {
+    let child = Command::new(BIN)
+        .arg("replay")
+        .arg(file)
+        .args([
+            "--http",
+            "127.0.0.1:0",
+            "--start",
+            "now",
+            "--speed",
+            speed,
+            "--json",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start wavegate replay");
+    let out = wait_bounded(child, Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the --json summary")
+}
+
 #[test]
 fn replay_refuses_bad_files_with_one_line() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -128,29 +156,7 @@ fn replay_without_a_page_plays_to_the_end_and_says_what_it_played() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let file = tmp.path().join("session.mcap");
     write_recording(&file, 8, true);
-    let child = Command::new(BIN)
-        .arg("replay")
-        .arg(&file)
-        .args([
-            "--http",
-            "127.0.0.1:0",
-            "--start",
-            "now",
-            "--speed",
-            "20",
-            "--json",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start wavegate replay");
-    let out = wait_bounded(child, Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("the --json summary");
+    let v = replay_to_the_end(&file, "20");
     assert_eq!(v["frames"], 8);
     assert_eq!(v["unpaired"], 0);
     assert_eq!(v["passes"], 1);
@@ -371,29 +377,7 @@ fn a_live_station_recording_reads_back_everywhere() {
     assert_eq!(checked["metadata"]["wavegate"]["mode"], "live");
 
     // wavegate replay plays every recorded frame.
-    let child = Command::new(BIN)
-        .arg("replay")
-        .arg(&record)
-        .args([
-            "--http",
-            "127.0.0.1:0",
-            "--start",
-            "now",
-            "--speed",
-            "50",
-            "--json",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start wavegate replay");
-    let out = wait_bounded(child, Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("the --json summary");
+    let v = replay_to_the_end(&record, "50");
     assert_eq!(v["frames"], SHOWN);
     assert_eq!(v["commands"], commands);
     assert_eq!(v["unpaired"], 0);

@@ -242,6 +242,21 @@ impl Page {
         }
     }
 
+    /// Keeps the enable released (an input every 50 ms) until one of the states after the
+    /// first `skip` is `wanted`; fails with `missing` after 20 s.
+    fn wait_for_state(
+        &mut self,
+        skip: usize,
+        wanted: impl Fn(&serde_json::Value) -> bool,
+        missing: &str,
+    ) {
+        let waiting = Instant::now();
+        while !self.states[skip..].iter().any(&wanted) {
+            assert!(waiting.elapsed() < Duration::from_secs(20), "{missing}");
+            self.hold(0.0, false, Duration::from_millis(50));
+        }
+    }
+
     fn close(mut self) {
         let _ = self.ws.close(None);
         let _ = self.ws.flush();
@@ -392,14 +407,7 @@ fn a_lost_link_stops_the_robot_and_a_held_enable_does_not_restart_it() {
     let sender = send(station.listen, 40);
     let (mut page, _) = Page::open(station.http);
     // The enable pressed once frames come (pressed before, it would need a re-press).
-    let waiting = Instant::now();
-    while page.states.is_empty() {
-        assert!(
-            waiting.elapsed() < Duration::from_secs(20),
-            "no frame reached the page"
-        );
-        page.hold(0.0, false, Duration::from_millis(50));
-    }
+    page.wait_for_state(0, |_| true, "no frame reached the page");
     let start = Instant::now();
     let mut got = Vec::new();
     // The operator holds the enable all along.
@@ -556,14 +564,7 @@ fn robot_relay_station_and_page_survive_loss_and_a_sender_restart() {
 
     let (mut page, _) = Page::open(station.http);
     let first = robot_sender(relay_in, cmd, 75);
-    let waiting = Instant::now();
-    while page.states.is_empty() {
-        assert!(
-            waiting.elapsed() < Duration::from_secs(20),
-            "no frame reached the page"
-        );
-        page.hold(0.0, false, Duration::from_millis(50));
-    }
+    page.wait_for_state(0, |_| true, "no frame reached the page");
     page.hold(0.25, true, Duration::from_millis(1200));
     page.hold(0.0, false, Duration::from_millis(100));
     let obeyed = first.join().expect("the first sender");
@@ -581,17 +582,11 @@ fn robot_relay_station_and_page_survive_loss_and_a_sender_restart() {
     // A new sender (a new SSRC, its timestamps anywhere) after a second of silence.
     page.hold(0.0, false, Duration::from_millis(1000));
     let second = robot_sender(relay_in, cmd, 75);
-    let waiting = Instant::now();
-    while !page.states[states_before..]
-        .iter()
-        .any(|s| s["shown"] == "real" && s["link"] == "up")
-    {
-        assert!(
-            waiting.elapsed() < Duration::from_secs(20),
-            "the page got no real frame after the restart"
-        );
-        page.hold(0.0, false, Duration::from_millis(50));
-    }
+    page.wait_for_state(
+        states_before,
+        |s| s["shown"] == "real" && s["link"] == "up",
+        "the page got no real frame after the restart",
+    );
     // The new stream settles (a press while the link is down would need a re-press).
     page.hold(0.0, false, Duration::from_millis(200));
     page.hold(0.25, true, Duration::from_millis(800));
