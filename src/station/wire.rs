@@ -193,6 +193,22 @@ pub struct PersonEvent {
     pub score: Option<f32>,
 }
 
+/// `json` with `"type": kind` as its first field: how the station tags the JSON of a
+/// [`PersonEvent`] or a [`super::command::CommandDatagram`] for the page, without parsing it
+/// again. `{}` becomes `{"type":kind}`; anything that is not an object (it does not start
+/// with `{`) has no field to add and is returned as it is. `kind` is written as a JSON string
+/// (escaped).
+pub fn tagged(kind: &str, json: &str) -> String {
+    let Some(fields) = json.strip_prefix('{') else {
+        return json.to_string();
+    };
+    let kind = serde_json::Value::from(kind);
+    match fields.trim_start().strip_prefix('}') {
+        Some(after) => format!("{{\"type\":{kind}}}{after}"),
+        None => format!("{{\"type\":{kind},{fields}"),
+    }
+}
+
 /// The first message on a connection.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Hello {
@@ -264,5 +280,36 @@ mod tests {
             distance: None,
         };
         assert!(encode_frame(&layers, &mut Vec::new()).is_err());
+    }
+
+    #[test]
+    fn tagging_puts_the_type_first_and_keeps_the_rest() {
+        assert_eq!(
+            tagged("command", r#"{"seq":1,"stop":true}"#),
+            r#"{"type":"command","seq":1,"stop":true}"#
+        );
+        let event = PersonEvent {
+            frame: 3,
+            time: 0.1,
+            what: "nobody".into(),
+            staff_id: None,
+            name: None,
+            score: None,
+        };
+        let json = serde_json::to_string(&event).expect("an event serialises");
+        assert_eq!(
+            tagged("event", &json),
+            format!("{{\"type\":\"event\",{}", &json[1..])
+        );
+    }
+
+    #[test]
+    fn tagging_an_empty_object_or_not_an_object_never_panics() {
+        assert_eq!(tagged("event", "{}"), r#"{"type":"event"}"#);
+        assert_eq!(tagged("event", "{ }"), r#"{"type":"event"}"#);
+        for json in ["", "[1,2]", "\"é\"", "é{", " {\"a\":1}", "null"] {
+            assert_eq!(tagged("event", json), json);
+        }
+        assert_eq!(tagged("a\"b", "{}"), r#"{"type":"a\"b"}"#);
     }
 }

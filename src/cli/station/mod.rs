@@ -32,7 +32,7 @@ use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::station::command::{CommandDatagram, CommandReason, OperatorInput};
-use wavegate::station::wire::{FrameLayers, Hello, PersonEvent, encode_frame};
+use wavegate::station::wire::{FrameLayers, Hello, PersonEvent, encode_frame, tagged};
 use wavegate::station::{
     CommandGate, FrameCounts, GateCounts, GateOptions, Station, StationFrame, StationInput,
 };
@@ -279,8 +279,7 @@ impl Commands {
         if let Some(t) = input_unix_ms {
             lock(&self.latency).push(unix_ms(Instant::now()) - t);
         }
-        self.server
-            .publish_text(Arc::from(format!("{{\"type\":\"command\",{}", &json[1..])));
+        self.server.publish_text(Arc::from(tagged("command", &json)));
         for log in &self.logs {
             log.command(SystemTime::now(), datagram);
         }
@@ -656,7 +655,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             server.publish_frame(Arc::from(state), Arc::from(message.as_slice()));
             if let Some(event) = &step.event {
                 let json = serde_json::to_string(event)?;
-                server.publish_text(Arc::from(format!("{{\"type\":\"event\",{}", &json[1..])));
+                server.publish_text(Arc::from(tagged("event", &json)));
                 hello.events = st.events().to_vec();
                 server.set_hello(hello.clone());
             }
