@@ -10,18 +10,12 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 use std::sync::mpsc::Receiver;
-use std::time::SystemTime;
 
 use anyhow::{Context, Result, anyhow};
 use foxglove::{ChannelBuilder, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use serde::Serialize;
 
-use wavegate::plane::Plane;
-use wavegate::station::StationFrame;
-use wavegate::station::command::{CommandDatagram, OperatorInput};
-use wavegate::station::wire::PersonEvent;
-
-use super::record::{Encoder, Feed, Item, Topic};
+use super::record::{Encoder, Feed, FeedLog, Item, Topic};
 
 /// What the Foxglove server sent, when stopped.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
@@ -91,26 +85,6 @@ impl FoxgloveServer {
         self.addr
     }
 
-    /// One shown frame at `log_time`, as [`super::record::Recorder::frame`].
-    pub fn frame(&self, log_time: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
-        self.feed.send(Item::frame(log_time, grey, state));
-    }
-
-    /// One datagram sent to the robot.
-    pub fn command(&self, log_time: SystemTime, command: &CommandDatagram) {
-        self.feed.send(Item::command(log_time, command));
-    }
-
-    /// One operator input received from the page.
-    pub fn input(&self, log_time: SystemTime, input: &OperatorInput) {
-        self.feed.send(Item::input(log_time, input));
-    }
-
-    /// A change of the smoothed person.
-    pub fn event(&self, log_time: SystemTime, event: &PersonEvent) {
-        self.feed.send(Item::event(log_time, event));
-    }
-
     /// Sends what is queued and stops the server (its clients are closed).
     pub fn stop(mut self) -> Result<FoxgloveSummary> {
         self.close()
@@ -123,6 +97,13 @@ impl FoxgloveServer {
         }
         let (messages, dropped) = result?;
         Ok(FoxgloveSummary { messages, dropped })
+    }
+}
+
+/// The calls, as the recorder's ([`super::SessionLog`]): the same items, to the channels.
+impl FeedLog for FoxgloveServer {
+    fn queue(&self, item: Item) {
+        self.feed.send(item);
     }
 }
 
@@ -163,10 +144,12 @@ mod tests {
     use tungstenite::client::IntoClientRequest;
     use tungstenite::{Message, WebSocket};
 
+    use super::super::SessionLog;
     use super::super::record::decode_image;
     use super::super::record::tests::{grey, state};
     use super::*;
-    use wavegate::station::command::CommandReason;
+    use wavegate::station::command::{CommandDatagram, CommandReason, OperatorInput};
+    use wavegate::station::wire::PersonEvent;
 
     type Client = WebSocket<TcpStream>;
 

@@ -217,36 +217,15 @@ fn spread(samples: &[f64]) -> Spread {
     }
 }
 
-/// Where the session is logged as it happens: the recording, the Foxglove server. Each
-/// call copies what it needs and returns (the writing is on a thread of its own).
+/// Where the session is logged as it happens: the recording, the Foxglove server (both
+/// through [`record::FeedLog`]). Each call copies what it needs and returns (the writing is
+/// on a thread of its own).
 trait SessionLog: Send + Sync {
     fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame);
     fn command(&self, t: SystemTime, command: &CommandDatagram);
     fn input(&self, t: SystemTime, input: &OperatorInput);
     fn event(&self, t: SystemTime, event: &PersonEvent);
 }
-
-macro_rules! session_log {
-    ($t:ty) => {
-        impl SessionLog for $t {
-            fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
-                <$t>::frame(self, t, grey, state)
-            }
-            fn command(&self, t: SystemTime, command: &CommandDatagram) {
-                <$t>::command(self, t, command)
-            }
-            fn input(&self, t: SystemTime, input: &OperatorInput) {
-                <$t>::input(self, t, input)
-            }
-            fn event(&self, t: SystemTime, event: &PersonEvent) {
-                <$t>::event(self, t, event)
-            }
-        }
-    };
-}
-session_log!(Recorder);
-#[cfg(feature = "foxglove")]
-session_log!(foxglove::FoxgloveServer);
 
 /// What the command half shares with the frame half: the gate, the socket to the robot,
 /// and where each datagram is echoed (the pages, the recording).
@@ -279,7 +258,8 @@ impl Commands {
         if let Some(t) = input_unix_ms {
             lock(&self.latency).push(unix_ms(Instant::now()) - t);
         }
-        self.server.publish_text(Arc::from(tagged("command", &json)));
+        self.server
+            .publish_text(Arc::from(tagged("command", &json)));
         for log in &self.logs {
             log.command(SystemTime::now(), datagram);
         }

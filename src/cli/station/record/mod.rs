@@ -47,6 +47,8 @@ use wavegate::station::StationFrame;
 use wavegate::station::command::{CommandDatagram, OperatorInput};
 use wavegate::station::wire::{Hello, PersonEvent};
 
+use super::SessionLog;
+
 pub use channels::Topic;
 pub(crate) use channels::{Encoder, Item};
 pub use read::{Flow, Recording, decode_image};
@@ -133,6 +135,36 @@ impl<T: Send + 'static> Feed<T> {
     }
 }
 
+/// A [`SessionLog`] whose every call becomes one [`Item`] on a [`Feed`]: the recorder and the
+/// Foxglove server say which feed, and the four calls are written once, here.
+pub(crate) trait FeedLog: Send + Sync {
+    /// Queues `item` on the feed, or counts it dropped ([`Feed::send`]).
+    fn queue(&self, item: Item);
+}
+
+impl<L: FeedLog> SessionLog for L {
+    /// One shown frame at `log_time` (wall clock): the grey frame, and the state (its typed
+    /// parts to their channels, the whole of it to `/wavegate/state`).
+    fn frame(&self, log_time: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
+        self.queue(Item::frame(log_time, grey, state));
+    }
+
+    /// One datagram sent to the robot.
+    fn command(&self, log_time: SystemTime, command: &CommandDatagram) {
+        self.queue(Item::command(log_time, command));
+    }
+
+    /// One operator input received from the page.
+    fn input(&self, log_time: SystemTime, input: &OperatorInput) {
+        self.queue(Item::input(log_time, input));
+    }
+
+    /// A change of the smoothed person.
+    fn event(&self, log_time: SystemTime, event: &PersonEvent) {
+        self.queue(Item::event(log_time, event));
+    }
+}
+
 /// Writes the station's session as MCAP on a thread of its own (see the module): each call
 /// copies its arguments into a bounded queue and returns, so the caller never waits on the
 /// disk. Write errors (a full disk) are kept and returned by [`Recorder::finish`]; dropping
@@ -189,27 +221,6 @@ impl Recorder {
         })
     }
 
-    /// One shown frame at `log_time` (wall clock): the grey frame, and the state (its typed
-    /// parts to their channels, the whole of it to `/wavegate/state`).
-    pub fn frame(&self, log_time: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
-        self.feed.send(Item::frame(log_time, grey, state));
-    }
-
-    /// One datagram sent to the robot.
-    pub fn command(&self, log_time: SystemTime, command: &CommandDatagram) {
-        self.feed.send(Item::command(log_time, command));
-    }
-
-    /// One operator input received from the page.
-    pub fn input(&self, log_time: SystemTime, input: &OperatorInput) {
-        self.feed.send(Item::input(log_time, input));
-    }
-
-    /// A change of the smoothed person.
-    pub fn event(&self, log_time: SystemTime, event: &PersonEvent) {
-        self.feed.send(Item::event(log_time, event));
-    }
-
     /// Writes what is queued, then the summary and footer, and closes the file (a valid,
     /// indexed MCAP); the first write error, if any.
     pub fn finish(mut self) -> Result<RecordSummary> {
@@ -223,6 +234,12 @@ impl Recorder {
             .with_context(|| format!("the recording {}", self.path.display()))?;
         summary.dropped += dropped;
         Ok(summary)
+    }
+}
+
+impl FeedLog for Recorder {
+    fn queue(&self, item: Item) {
+        self.feed.send(item);
     }
 }
 
