@@ -32,7 +32,7 @@ use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::station::command::{CommandDatagram, CommandReason, OperatorInput};
-use wavegate::station::wire::{FrameLayers, Hello, PersonEvent, encode_frame};
+use wavegate::station::wire::{FrameLayers, Hello, PersonEvent, encode_frame, tagged};
 use wavegate::station::{
     CommandGate, FrameCounts, GateCounts, GateOptions, Station, StationFrame, StationInput,
 };
@@ -217,36 +217,15 @@ fn spread(samples: &[f64]) -> Spread {
     }
 }
 
-/// Where the session is logged as it happens: the recording, the Foxglove server. Each
-/// call copies what it needs and returns (the writing is on a thread of its own).
+/// Where the session is logged as it happens: the recording, the Foxglove server (both
+/// through [`record::FeedLog`]). Each call copies what it needs and returns (the writing is
+/// on a thread of its own).
 trait SessionLog: Send + Sync {
     fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame);
     fn command(&self, t: SystemTime, command: &CommandDatagram);
     fn input(&self, t: SystemTime, input: &OperatorInput);
     fn event(&self, t: SystemTime, event: &PersonEvent);
 }
-
-macro_rules! session_log {
-    ($t:ty) => {
-        impl SessionLog for $t {
-            fn frame(&self, t: SystemTime, grey: &Plane<u8>, state: &StationFrame) {
-                <$t>::frame(self, t, grey, state)
-            }
-            fn command(&self, t: SystemTime, command: &CommandDatagram) {
-                <$t>::command(self, t, command)
-            }
-            fn input(&self, t: SystemTime, input: &OperatorInput) {
-                <$t>::input(self, t, input)
-            }
-            fn event(&self, t: SystemTime, event: &PersonEvent) {
-                <$t>::event(self, t, event)
-            }
-        }
-    };
-}
-session_log!(Recorder);
-#[cfg(feature = "foxglove")]
-session_log!(foxglove::FoxgloveServer);
 
 /// What the command half shares with the frame half: the gate, the socket to the robot,
 /// and where each datagram is echoed (the pages, the recording).
@@ -280,7 +259,7 @@ impl Commands {
             lock(&self.latency).push(unix_ms(Instant::now()) - t);
         }
         self.server
-            .publish_text(Arc::from(format!("{{\"type\":\"command\",{}", &json[1..])));
+            .publish_text(Arc::from(tagged("command", &json)));
         for log in &self.logs {
             log.command(SystemTime::now(), datagram);
         }
@@ -656,7 +635,7 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
             server.publish_frame(Arc::from(state), Arc::from(message.as_slice()));
             if let Some(event) = &step.event {
                 let json = serde_json::to_string(event)?;
-                server.publish_text(Arc::from(format!("{{\"type\":\"event\",{}", &json[1..])));
+                server.publish_text(Arc::from(tagged("event", &json)));
                 hello.events = st.events().to_vec();
                 server.set_hello(hello.clone());
             }
