@@ -68,7 +68,10 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     encoding: str
     is_bigendian: t.uint8
     step: t.uint32
-    data: t.sequence[t.uint8]
+    # `uint8[] data`: declared as `bytes`, which Cyclone's Python binding serialises as the
+    # same CDR (a uint32 length, then the bytes) in one copy: as a sequence of uint8 it
+    # takes 30 ms a 640x480 frame here, too slow to publish at 30 Hz.
+    data: bytes
 
 
 @dataclass
@@ -222,6 +225,8 @@ def from_plain(hint, value):
         return [from_plain(inner, v) for v in value]
     if hint is float:
         return float(value)  # float("inf"), float("nan") too
+    if hint is bytes:
+        return bytes(value)
     return value
 
 
@@ -424,9 +429,9 @@ def bad_images(epoch):
     def h(k):
         return Header(Time(epoch + 1000 + k, 0), "camera")
     return [
-        ("data-length", Image(h(0), 96, 128, "mono8", 0, 128, [7] * (128 * 96 - 5))),
-        ("encoding", Image(h(1), 96, 128, "mono16", 0, 256, [7] * (256 * 96))),
-        ("too-large", Image(h(2), 20000, 20000, "mono8", 0, 20000, [7] * 16)),
+        ("data-length", Image(h(0), 96, 128, "mono8", 0, 128, bytes([7] * (128 * 96 - 5)))),
+        ("encoding", Image(h(1), 96, 128, "mono16", 0, 256, bytes([7] * (256 * 96)))),
+        ("too-large", Image(h(2), 20000, 20000, "mono8", 0, 20000, bytes([7] * 16))),
     ]
 
 

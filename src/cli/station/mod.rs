@@ -378,6 +378,10 @@ struct Ready {
     /// The ROS 2 node with --ros2.
     #[serde(skip_serializing_if = "Option::is_none")]
     ros2: Option<super::ros2::StationNode>,
+    /// Where the Foxglove server listens with --foxglove (the bound port, for port 0).
+    #[cfg(feature = "foxglove")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    foxglove: Option<SocketAddr>,
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
@@ -537,6 +541,8 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
         ros2: ros.as_ref().map(|r| r.described().clone()),
         #[cfg(not(feature = "ros2"))]
         ros2: None,
+        #[cfg(feature = "foxglove")]
+        foxglove: foxglove.as_ref().map(|f| f.local_addr()),
     };
     if json {
         outln!("{}", serde_json::to_string(&ready)?);
