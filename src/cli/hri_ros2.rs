@@ -121,11 +121,12 @@ pub(super) fn run_node(
         localhost_only: place.localhost_only,
     })?;
     let mut images = node.subscription::<Image>(&topics.image_topic, Qos::SensorData)?;
-    let scan = node.publisher(&topics.scan_topic, Qos::SensorData)?;
+    let sensor = topics.scan_qos();
+    let scan = node.publisher(&topics.scan_topic, sensor)?;
     let force = node.publisher(&ros.force_topic, Qos::Reliable)?;
     let person = node.publisher(&topics.person_topic, Qos::Reliable)?;
     let annotated = match &topics.annotated_topic {
-        Some(t) => Some(node.publisher(t, Qos::SensorData)?),
+        Some(t) => Some(node.publisher(t, sensor)?),
         None => None,
     };
     let mut out = Outputs {
@@ -159,11 +160,7 @@ pub(super) fn run_node(
             Qos::SensorData,
         )],
         publishing: [
-            Some(endpoint(
-                out.scan.topic(),
-                "sensor_msgs/LaserScan",
-                Qos::SensorData,
-            )),
+            Some(endpoint(out.scan.topic(), "sensor_msgs/LaserScan", sensor)),
             Some(endpoint(
                 out.force.topic(),
                 "geometry_msgs/WrenchStamped",
@@ -176,7 +173,7 @@ pub(super) fn run_node(
             )),
             out.annotated
                 .as_ref()
-                .map(|p| endpoint(p.topic(), "sensor_msgs/Image", Qos::SensorData)),
+                .map(|p| endpoint(p.topic(), "sensor_msgs/Image", sensor)),
         ]
         .into_iter()
         .flatten()

@@ -82,6 +82,23 @@ pub struct HriTopics {
     /// `sensor_msgs/Image` on this topic (sensor-data QoS), e.g. /wavegate/image.
     #[arg(long, value_name = "TOPIC", requires = "ros2")]
     pub annotated_topic: Option<String>,
+    /// QoS of the scan and the annotated frame: `sensor-data` (best effort, as ROS
+    /// publishes sensors) or `reliable` (for a subscriber that asks for reliable, such as
+    /// an RViz display left at its default: a reliable reader never matches a best-effort
+    /// writer).
+    #[arg(long, value_name = "sensor-data|reliable", default_value = "sensor-data", value_parser = ["sensor-data", "reliable"], requires = "ros2")]
+    pub scan_qos: String,
+}
+
+impl HriTopics {
+    /// The QoS of --scan-qos.
+    #[cfg(feature = "ros2")]
+    pub fn scan_qos(&self) -> wavegate::ros2::node::Qos {
+        match self.scan_qos.as_str() {
+            "reliable" => wavegate::ros2::node::Qos::Reliable,
+            _ => wavegate::ros2::node::Qos::SensorData,
+        }
+    }
 }
 
 /// `station --ros2`'s topic.
