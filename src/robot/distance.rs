@@ -8,12 +8,18 @@
 //!
 //! # How
 //! Separable, linear time (Felzenszwalb & Huttenlocher, "Distance Transforms of Sampled
-//! Functions", 2012). First, per column, the nearest feature row above and below every pixel
-//! (two scans over the rows, so the inner loops run along contiguous rows); then, per row,
-//! the lower envelope of the parabolas `(x - q)² + g(q)²`, `g(q)` the column distance at column
-//! `q`, evaluated at every `x`. Everything is computed in integers, the envelope's
-//! breakpoints included (as exact fractions compared by cross multiplication), so the result
+//! Functions", 2012). First, per column, the nearest feature row at or below every pixel
+//! (one scan from the bottom row up, whole rows at a time in 16-bit lanes); then one scan
+//! from the top down that carries the nearest feature row above in a one-row buffer, gives
+//! each column's distance `g(q)` for the row, and at once (while the row is in L1) runs the
+//! row pass: the lower envelope of the parabolas `(x - q)² + g(q)²`, evaluated at every `x`.
+//! The envelope is Meijster, Roerdink & Hesselink's integer form of it ("A general algorithm
+//! for computing distance transforms in linear time", 2000): each parabola's first integer
+//! column, by one exact integer division. Everything is computed in integers, so the result
 //! is exact, not rounded as OpenCV's mask-based approximations are.
+//! [`distance_transform_squared_into`] skips the feature transform, and
+//! [`DistanceField::nearest_in`] finds the nearest feature of one pixel from the squared
+//! distances and the mask instead (the same pixel, in `O(distance)`).
 //!
 //! Ties: when several feature pixels are equally near, the feature transform names the one
 //! with the smallest column, and of those the smallest row (the column pass keeps the upper
@@ -29,10 +35,6 @@ pub const NO_FEATURE: u32 = u32::MAX;
 
 /// `squared` value of a pixel when the mask has no feature pixel at all.
 pub const NO_DISTANCE: u32 = u32::MAX;
-
-/// Column "nearest feature row" of a column without any feature: so far above every row that
-/// its distance wins no comparison (and its square, 2^58, still fits an `i64`).
-const NONE_ROW: i32 = -(1 << 29);
 
 /// The largest side the transform accepts (squared distances must fit a `u32`).
 pub const MAX_SIDE: usize = 1 << 15;
@@ -94,6 +96,50 @@ impl DistanceField {
         let w = self.width() as u32;
         (i != NO_FEATURE).then(|| Pixel { x: i % w, y: i / w })
     }
+
+    /// Whether `nearest` holds the feature transform (false after
+    /// [`distance_transform_squared_into`], which leaves it empty).
+    pub fn has_features(&self) -> bool {
+        self.nearest.dims() == self.squared.dims()
+    }
+
+    /// The same pixel as [`DistanceField::nearest`], found from `squared` and the `mask` the
+    /// field was computed from, without the feature transform: the feature pixels at the
+    /// squared distance `d²` of `(x, y)` lie on the circle of that radius, and are tried
+    /// column by column from the left, the upper first (the module's tie rule). `O(√d²)`.
+    /// `None` when the mask has no feature (or is not the field's mask). Panics when out of
+    /// range (a caller bug).
+    #[track_caller]
+    pub fn nearest_in(&self, mask: &Plane<u8>, x: usize, y: usize) -> Option<Pixel> {
+        let d2 = self.squared.get(x, y);
+        let (w, h) = mask.dims();
+        if d2 == NO_DISTANCE || (w, h) != self.squared.dims() {
+            return None;
+        }
+        let r = isqrt(d2);
+        let (lo, hi) = (x.saturating_sub(r as usize), (x + r as usize).min(w - 1));
+        for fx in lo..=hi {
+            let dx = fx.abs_diff(x) as u32;
+            let rest = d2 - dx * dx;
+            let dy = isqrt(rest);
+            if dy * dy != rest {
+                continue;
+            }
+            let dy = dy as usize;
+            for fy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < h)]
+                .into_iter()
+                .flatten()
+            {
+                if mask.get(fx, fy) != 0 {
+                    return Some(Pixel {
+                        x: fx as u32,
+                        y: fy as u32,
+                    });
+                }
+            }
+        }
+        None
+    }
 }
 
 impl Default for DistanceField {
@@ -105,10 +151,23 @@ impl Default for DistanceField {
 /// Buffers [`distance_transform_into`] reuses from frame to frame.
 #[derive(Clone, Debug, Default)]
 pub struct DistanceWorkspace {
-    /// Per pixel, the row of the nearest feature in its column ([`NONE_ROW`] when none).
-    rows: Vec<i32>,
-    /// The lower envelope of the current row.
-    env: Vec<Parabola>,
+    /// Per pixel, the row of the nearest feature at or below it in its column
+    /// ([`NONE_BELOW`] when none): the bottom-up scan.
+    below: Vec<u16>,
+    /// Per column, the row of the nearest feature at or above the current row
+    /// ([`NONE_ABOVE`] when none), carried down the top-down scan.
+    above: Vec<u16>,
+    /// Per column of the current row, the distance to the column's nearest feature
+    /// (at least [`NONE_ABOVE`] when the column has none).
+    g: Vec<u16>,
+    /// Per column of the current row, the row of that feature (feature transform only).
+    row_of: Vec<u16>,
+    /// The current row's lower envelope: the parabolas' columns,
+    env_q: Vec<u32>,
+    /// their `q² + g²`,
+    env_h: Vec<u32>,
+    /// and the first column where each is the lowest (strictly increasing, the first 0).
+    env_t: Vec<u32>,
 }
 
 impl DistanceWorkspace {
@@ -117,6 +176,20 @@ impl DistanceWorkspace {
         Self::default()
     }
 }
+
+/// `⌊√v⌋`, exactly: the `f64` square root is correctly rounded, and for `v < 2^32` no
+/// non-square's root rounds up to the next integer.
+fn isqrt(v: u32) -> u32 {
+    f64::from(v).sqrt() as u32
+}
+
+/// Row of "no feature at or below" in the bottom-up scan: `NONE_BELOW − y ≥ 2^15` exceeds
+/// every real distance (rows are below [`MAX_SIDE`] = 2^15).
+const NONE_BELOW: u16 = u16::MAX;
+
+/// Row of "no feature at or above" in the top-down scan: `y − NONE_ABOVE` (wrapping) is
+/// `y + 2^15`, again above every real distance.
+const NONE_ABOVE: u16 = 1 << 15;
 
 /// The exact Euclidean distance transform of `mask` (nonzero = feature) with its feature
 /// transform (see the module docs).
@@ -144,6 +217,26 @@ pub fn distance_transform_into(
     ws: &mut DistanceWorkspace,
     out: &mut DistanceField,
 ) -> Result<()> {
+    transform::<true>(mask, ws, out)
+}
+
+/// The squared distances of [`distance_transform_into`] alone, without the feature
+/// transform: `out.squared` as there, `out.nearest` left empty (0 × 0, so
+/// [`DistanceField::nearest`] must not be called; [`DistanceField::nearest_in`] finds the
+/// same pixel from the mask). Cheaper: no feature index per pixel to compute and write.
+pub fn distance_transform_squared_into(
+    mask: &Plane<u8>,
+    ws: &mut DistanceWorkspace,
+    out: &mut DistanceField,
+) -> Result<()> {
+    transform::<false>(mask, ws, out)
+}
+
+fn transform<const FEATURES: bool>(
+    mask: &Plane<u8>,
+    ws: &mut DistanceWorkspace,
+    out: &mut DistanceField,
+) -> Result<()> {
     let (w, h) = mask.dims();
     if w > MAX_SIDE || h > MAX_SIDE {
         return Err(Error::Shape {
@@ -152,138 +245,197 @@ pub fn distance_transform_into(
             got: format!("{w}x{h}"),
         });
     }
-    for p in [&mut out.squared, &mut out.nearest] {
-        if p.dims() != (w, h) {
-            p.reshape(w, h, 0);
-        }
+    if out.squared.dims() != (w, h) {
+        out.squared.reshape(w, h, 0);
+    }
+    let nearest_dims = if FEATURES { (w, h) } else { (0, 0) };
+    if out.nearest.dims() != nearest_dims {
+        out.nearest.reshape(nearest_dims.0, nearest_dims.1, 0);
     }
     if w == 0 || h == 0 {
         return Ok(());
     }
-    ws.rows.resize(w * h, NONE_ROW);
-    column_pass(mask, &mut ws.rows, w, h);
-    ws.env.resize(w, Parabola::default());
+    bottom_up(mask, &mut ws.below, w, h);
+    ws.above.clear();
+    ws.above.resize(w, NONE_ABOVE);
+    ws.g.resize(w, 0);
+    if FEATURES {
+        ws.row_of.resize(w, 0);
+    }
+    for env in [&mut ws.env_q, &mut ws.env_h, &mut ws.env_t] {
+        env.resize(w, 0);
+    }
     for y in 0..h {
-        let rows = &ws.rows[y * w..(y + 1) * w];
-        row_pass(
+        let below = &ws.below[y * w..(y + 1) * w];
+        column_step::<FEATURES>(
             y,
+            mask.row(y),
+            below,
+            &mut ws.above,
+            &mut ws.g,
+            &mut ws.row_of,
+        );
+        let nearest = if FEATURES {
+            out.nearest.row_mut(y)
+        } else {
+            &mut []
+        };
+        row_pass::<FEATURES>(
             w,
-            rows,
-            &mut ws.env,
+            &ws.g,
+            &ws.row_of,
+            [&mut ws.env_q, &mut ws.env_h, &mut ws.env_t],
             out.squared.row_mut(y),
-            out.nearest.row_mut(y),
+            nearest,
         );
     }
     Ok(())
 }
 
-/// Per column, the row of the nearest feature pixel (forward scan, then backward), walking
-/// whole rows so that the loops vectorise.
-fn column_pass(mask: &Plane<u8>, rows: &mut [i32], w: usize, h: usize) {
-    {
-        let (first, m) = (&mut rows[..w], mask.row(0));
-        for (r, &v) in first.iter_mut().zip(m) {
-            *r = if v != 0 { 0 } else { NONE_ROW };
-        }
-    }
-    for y in 1..h {
-        let (above, here) = rows[(y - 1) * w..(y + 1) * w].split_at_mut(w);
-        let m = mask.row(y);
-        let yi = y as i32;
-        for ((r, &a), &v) in here.iter_mut().zip(above.iter()).zip(m) {
-            *r = if v != 0 { yi } else { a };
-        }
+/// Per pixel, the row of the nearest feature at or below it in its column: one scan from
+/// the bottom row up, whole rows at a time (16-bit lanes, so that it vectorises wide).
+fn bottom_up(mask: &Plane<u8>, below: &mut Vec<u16>, w: usize, h: usize) {
+    below.resize(w * h, 0);
+    let last = (h - 1) as u16;
+    for (b, &m) in below[(h - 1) * w..].iter_mut().zip(mask.row(h - 1)) {
+        *b = if m != 0 { last } else { NONE_BELOW };
     }
     for y in (0..h - 1).rev() {
-        let (here, below) = rows[y * w..(y + 2) * w].split_at_mut(w);
-        let yi = y as i32;
-        for (r, &b) in here.iter_mut().zip(below.iter()) {
-            // `*r <= y` (from the forward scan, or NONE_ROW); `b` is the final value below.
-            let up = yi - *r;
-            let down = (b - yi).abs();
-            *r = if down < up { b } else { *r };
+        let (here, under) = below[y * w..(y + 2) * w].split_at_mut(w);
+        let yv = y as u16;
+        for ((b, &u), &m) in here.iter_mut().zip(under.iter()).zip(mask.row(y)) {
+            *b = if m != 0 { yv } else { u };
         }
     }
 }
 
-/// One parabola of a row's lower envelope.
-#[derive(Clone, Copy, Debug, Default)]
-struct Parabola {
-    /// Its column.
-    q: i64,
-    /// `g(q)² + q²`: the parabola is `x² − 2qx + h`.
-    h: i64,
-    /// Where it starts being the lowest, as the fraction `zn / zd` (`zd > 0`).
-    zn: i64,
-    /// See `zn`.
-    zd: i64,
-    /// Row-major index of the column's nearest feature pixel.
-    feature: u32,
+/// Row `y` of the top-down scan: carries `above` down one row and gives, per column, the
+/// distance `g` to the column's nearest feature (the upper one of two equally near) and, for
+/// the feature transform, its row.
+fn column_step<const FEATURES: bool>(
+    y: usize,
+    mask: &[u8],
+    below: &[u16],
+    above: &mut [u16],
+    g: &mut [u16],
+    row_of: &mut [u16],
+) {
+    let yv = y as u16;
+    if FEATURES {
+        let it = mask.iter().zip(below).zip(above.iter_mut());
+        for ((((&m, &b), a), g), r) in it.zip(g.iter_mut()).zip(row_of.iter_mut()) {
+            *a = if m != 0 { yv } else { *a };
+            let (up, down) = (yv.wrapping_sub(*a), b.wrapping_sub(yv));
+            *g = up.min(down);
+            *r = if down < up { b } else { *a };
+        }
+    } else {
+        let it = mask.iter().zip(below).zip(above.iter_mut());
+        for (((&m, &b), a), g) in it.zip(g.iter_mut()) {
+            *a = if m != 0 { yv } else { *a };
+            *g = yv.wrapping_sub(*a).min(b.wrapping_sub(yv));
+        }
+    }
 }
 
-/// One row of the second pass: the lower envelope of the column parabolas, evaluated.
-///
-/// Breakpoints are kept as exact fractions and compared by cross multiplication in `i64`
-/// (numerators below 2^32, denominators below 2^17), so no division and no rounding is
-/// involved. Each parabola carries what the evaluation needs, so the hot loops touch one
-/// array.
-fn row_pass(
-    y: usize,
+/// One row of the second pass: `d²(x) = min over q of (x − q)² + g(q)²` at every `x` of the
+/// row and (feature transform) the smallest such `q`, from the lower envelope of the
+/// parabolas ([`envelope`]).
+fn row_pass<const FEATURES: bool>(
     w: usize,
-    rows: &[i32],
-    env: &mut [Parabola],
+    g: &[u16],
+    row_of: &[u16],
+    [env_q, env_h, env_t]: [&mut Vec<u32>; 3],
     squared: &mut [u32],
     nearest: &mut [u32],
 ) {
-    let yi = y as i64;
-    let wu = w as u32;
-    let mut k = 0usize; // parabolas in the envelope
-    for (q, &r) in rows.iter().enumerate().take(w) {
-        if r == NONE_ROW {
-            continue;
-        }
-        let g = yi - i64::from(r);
-        let qi = q as i64;
-        let mut next = Parabola {
-            q: qi,
-            h: g * g + qi * qi,
-            zn: 0,
-            zd: 1,
-            feature: r as u32 * wu + q as u32,
-        };
-        // Pop the parabolas the new one hides: where it meets the last one is at or before
-        // where that one starts. The first parabola starts at −∞ and is never popped.
-        while k > 0 {
-            let last = env[k - 1];
-            next.zn = next.h - last.h;
-            next.zd = 2 * (qi - last.q);
-            if k > 1 && next.zn * last.zd <= last.zn * next.zd {
-                k -= 1;
-            } else {
-                break;
-            }
-        }
-        env[k] = next;
-        k += 1;
-    }
+    let (env_q, env_h, env_t) = (&mut env_q[..w], &mut env_h[..w], &mut env_t[..w]);
+    let k = envelope(w, g, env_q, env_h, env_t);
     if k == 0 {
         squared.fill(NO_DISTANCE);
         nearest.fill(NO_FEATURE);
         return;
     }
-    let env = &env[..k];
-    let mut j = 0usize;
-    let mut cur = env[0];
-    for (x, (s, n)) in squared.iter_mut().zip(nearest.iter_mut()).enumerate() {
-        let xi = x as i64;
-        // Parabola j + 1 takes over once x is past its start zn / zd.
-        while j + 1 < k && env[j + 1].zn < xi * env[j + 1].zd {
-            j += 1;
-            cur = env[j];
+    evaluate::<FEATURES>(
+        w,
+        row_of,
+        (&env_q[..k], &env_h[..k], &env_t[..k]),
+        squared,
+        nearest,
+    );
+}
+
+/// The lower envelope of the row's parabolas `(x − q)² + g(q)² = x² − 2qx + h(q)`,
+/// `h = q² + g²` (Meijster, Roerdink & Hesselink's integer form): returns how many, in
+/// `env_q` (columns), `env_h` (`h`) and `env_t` (the first column where each is the lowest,
+/// strictly increasing, the first 0).
+///
+/// A parabola `q` meets the envelope's last one `s` at `σ = (h(q) − h(s)) / 2(q − s)` and
+/// is the lower after it; it starts at the integer `⌊σ⌋ + 1`, so at a tie the earlier
+/// (smaller) column keeps the pixel. When `σ` is before the last one's start `t`
+/// (`h(q) − h(s) < 2t(q − s)`), `q` is strictly lower than `s` wherever `s` is the lowest,
+/// and `s` is popped. All of it in `i32`: with sides below 2^15, `h` and `2t(q − s)` stay
+/// below 2^31, and the division is of non-negative integers (`h(q) − h(s) ≥ 2t(q − s) ≥ 0`
+/// once the hidden parabolas are popped).
+fn envelope(w: usize, g: &[u16], env_q: &mut [u32], env_h: &mut [u32], env_t: &mut [u32]) -> usize {
+    let mut k = 0usize;
+    for (q, &gq) in g.iter().enumerate() {
+        if gq >= NONE_ABOVE {
+            continue;
         }
-        // (x − q)² + g² = x² − 2qx + h; at most 2 · (2^15)² = 2^31 < u32::MAX.
-        *s = (xi * xi - 2 * cur.q * xi + cur.h) as u32;
-        *n = cur.feature;
+        let q = q as i32;
+        let hq = q * q + i32::from(gq) * i32::from(gq);
+        while k > 0 {
+            let (s, hs, t) = (
+                env_q[k - 1] as i32,
+                env_h[k - 1] as i32,
+                env_t[k - 1] as i32,
+            );
+            let (num, den) = (hq - hs, 2 * (q - s));
+            if num < t * den {
+                k -= 1;
+                continue;
+            }
+            let start = num as u32 / den as u32 + 1;
+            if (start as usize) < w {
+                env_q[k] = q as u32;
+                env_h[k] = hq as u32;
+                env_t[k] = start;
+                k += 1;
+            }
+            break;
+        }
+        if k == 0 {
+            env_q[0] = q as u32;
+            env_h[0] = hq as u32;
+            env_t[0] = 0;
+            k = 1;
+        }
+    }
+    k
+}
+
+/// The envelope evaluated on the row.
+fn evaluate<const FEATURES: bool>(
+    w: usize,
+    row_of: &[u16],
+    (env_q, env_h, env_t): (&[u32], &[u32], &[u32]),
+    squared: &mut [u32],
+    nearest: &mut [u32],
+) {
+    let k = env_q.len();
+    let wu = w as u32;
+    for j in 0..k {
+        let from = env_t[j] as usize;
+        let to = if j + 1 < k { env_t[j + 1] as usize } else { w };
+        let (q, h) = (env_q[j], env_h[j]);
+        for (x, s) in (from as u32..).zip(&mut squared[from..to]) {
+            // x² − 2qx + h = (x − q)² + g² ≤ 2 · (2^15 − 1)² < 2^31: wrapping is exact.
+            *s = x.wrapping_mul(x).wrapping_sub(2 * q * x).wrapping_add(h);
+        }
+        if FEATURES {
+            nearest[from..to].fill(u32::from(row_of[q as usize]) * wu + q);
+        }
     }
 }
 
@@ -463,5 +615,108 @@ mod tests {
     fn oversized_masks_are_refused() {
         let mask = Plane::<u8>::new(MAX_SIDE + 1, 1);
         assert!(distance_transform(&mask).is_err());
+    }
+
+    /// Masks of every kind the passes branch on: empty rows and columns, single lines,
+    /// blocks, sizes across the 16-bit sentinels' and the vector loops' edges.
+    fn shaped_mask(w: usize, h: usize, density: u32, kind: u8, seed: u64) -> Plane<u8> {
+        let base = random_mask(w, h, density, seed);
+        Plane::from_fn(w, h, |x, y| {
+            let on = base.get(x, y) != 0;
+            let keep = match kind % 6 {
+                0 => on,
+                1 => on && x % 5 == 2, // most columns empty
+                2 => on && y % 7 == 3, // most rows empty
+                3 => on && (x + 2 * y) % 11 == 0,
+                4 => on && x < w / 3 && y > h / 2, // one corner only
+                _ => (x == w / 2) || on && y == 0, // a wall and a sparse top row
+            };
+            if keep { 255 } else { 0 }
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+        #[test]
+        fn both_outputs_equal_brute_force_on_shaped_masks(
+            w in 1usize..70, h in 1usize..40, density in 0u32..=100, kind in 0u8..6,
+            seed in any::<u64>(), transpose in any::<bool>(),
+        ) {
+            let (w, h) = if transpose { (h, w) } else { (w, h) };
+            let mask = shaped_mask(w, h, density, kind, seed);
+            check(&mask);
+            // The squared-only transform: the same distances, and nearest_in finds the
+            // same pixel as the feature transform.
+            let full = distance_transform(&mask).unwrap();
+            let mut ws = DistanceWorkspace::new();
+            let mut out = DistanceField::new();
+            distance_transform_squared_into(&mask, &mut ws, &mut out).unwrap();
+            prop_assert_eq!(&out.squared, &full.squared);
+            prop_assert!(!out.has_features() || w * h == 0);
+            prop_assert!(full.has_features());
+            for y in 0..h {
+                for x in 0..w {
+                    prop_assert_eq!(out.nearest_in(&mask, x, y), full.nearest(x, y));
+                    prop_assert_eq!(full.nearest_in(&mask, x, y), full.nearest(x, y));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lines_and_extremes_equal_brute_force() {
+        for (w, h) in [
+            (1, 1),
+            (1, 37),
+            (37, 1),
+            (1, 200),
+            (200, 1),
+            (65, 3),
+            (3, 65),
+        ] {
+            for seed in 1..4u64 {
+                for density in [0, 1, 5, 50, 100] {
+                    check(&random_mask(w, h, density, seed));
+                }
+            }
+        }
+        // One feature in a corner of a large mask: distances far beyond the short ones.
+        let mut far = Plane::<u8>::new(300, 200);
+        far.set(299, 199, 1);
+        check(&far);
+        far.set(0, 0, 1);
+        check(&far);
+    }
+
+    #[test]
+    fn squared_only_leaves_nearest_empty_and_reuses_buffers() {
+        let mut ws = DistanceWorkspace::new();
+        let mut out = DistanceField::new();
+        for (w, h, seed) in [(30, 20, 1u64), (7, 3, 2), (30, 20, 3), (1, 1, 4)] {
+            let mask = random_mask(w, h, 10, seed);
+            distance_transform_squared_into(&mask, &mut ws, &mut out).unwrap();
+            assert_eq!(out.nearest.dims(), (0, 0));
+            assert_eq!(out.squared, brute(&mask));
+            distance_transform_into(&mask, &mut ws, &mut out).unwrap();
+            assert_eq!(out, distance_transform(&mask).unwrap());
+        }
+        // All zero: no distance, no nearest pixel.
+        let empty = Plane::<u8>::new(9, 4);
+        distance_transform_squared_into(&empty, &mut ws, &mut out).unwrap();
+        assert!(out.squared.data().iter().all(|&d| d == NO_DISTANCE));
+        assert_eq!(out.nearest_in(&empty, 3, 2), None);
+    }
+
+    #[test]
+    fn isqrt_is_exact_near_squares() {
+        for r in (0u32..=65_535).step_by(97).chain([46_340, 65_535]) {
+            let s = u64::from(r) * u64::from(r);
+            for v in [s.saturating_sub(1), s, s + 1] {
+                if let Ok(v) = u32::try_from(v) {
+                    let got = u64::from(isqrt(v));
+                    assert!(got * got <= u64::from(v) && (got + 1) * (got + 1) > u64::from(v));
+                }
+            }
+        }
     }
 }

@@ -30,7 +30,7 @@ mod step;
 
 pub use distance::{
     DistanceField, DistanceWorkspace, MAX_SIDE, NO_DISTANCE, NO_FEATURE, Pixel, distance_transform,
-    distance_transform_into,
+    distance_transform_into, distance_transform_squared_into,
 };
 pub use floor::{
     FloorExtent, FloorGridOptions, FloorMap, FloorPixel, FloorWorkspace, GroundContact, Homography,
