@@ -399,7 +399,8 @@ def main():
 # `peers.py robot`: the exact distance transform against OpenCV and scipy (self-contained).
 # ---------------------------------------------------------------------------------------------
 
-ROBOT_DOC = """Times `wavegate bench robot` (exact EDT with feature transform, the whole obstacle step)
+ROBOT_DOC = """Times `wavegate bench robot` (exact EDT with feature transform, `edt-squared` without it,
+the whole obstacle step)
 against OpenCV's distanceTransform (DIST_L2 with DIST_MASK_PRECISE, and the 5x5 mask) and
 scipy.ndimage.distance_transform_edt (plain, and with return_indices, the feature transform
 ours always computes), all on the same obstacle mask, which wavegate writes with --save-mask.
@@ -435,6 +436,9 @@ ROBOT_PAIRS = [
     ("edt", "cv-mask5"),
     ("edt", "scipy-edt"),
     ("edt", "scipy-edt-indices"),
+    ("edt-squared", "cv-precise"),
+    ("edt-squared", "cv-mask5"),
+    ("edt-squared", "scipy-edt"),
 ]
 
 

@@ -14,7 +14,9 @@ use wavegate::gallery::{AuditLog, AuditPolicy, Checkpoint, CheckpointOptions, Ga
 use wavegate::hri::{FrameInfo, Hri, HriOptions};
 use wavegate::imageio::{Limits, read_grey, write_png_grey};
 use wavegate::plane::Plane;
-use wavegate::robot::{DistanceField, DistanceWorkspace, distance_transform_into};
+use wavegate::robot::{
+    DistanceField, DistanceWorkspace, distance_transform_into, distance_transform_squared_into,
+};
 use wavegate::robot::{Footprint, Point};
 use wavegate::robot::{ForceFilter, ForceWorkspace, SmoothingOptions};
 use wavegate::robot::{ObstacleReading, ObstacleStep, ObstacleStepOptions, ObstacleWorkspace};
@@ -31,7 +33,9 @@ use super::verify::resolve_key;
     then --repeat timed iterations, each timed alone, by the wall clock or (--clock cpu) by \
     the thread's CPU time.\n\n\
     Cases: edt = the exact Euclidean distance transform with its feature transform, on the \
-    frame's obstacle mask (the wavelet edges kept as obstacles, default options); obstacles = \
+    frame's obstacle mask (the wavelet edges kept as obstacles, default options); \
+    edt-squared = the same distances without the feature transform (what the obstacle step \
+    of a point or circle footprint computes); obstacles = \
     the whole obstacle step from the grey frame (wavelet edges, thinning, hysteresis, \
     strength and length filter, distance transform, clearance, 16 control points, 16-sector \
     scan, force) for a circular robot of radius height/10 centred at (width/2, 7/8 height); \
@@ -227,6 +231,15 @@ fn time_all(
         run: Box::new(move || {
             distance_transform_into(mask_ref, &mut edt_ws, &mut field)?;
             black_box(&field);
+            Ok(())
+        }),
+    });
+    let (mut sq_ws, mut sq_field) = (DistanceWorkspace::new(), DistanceField::new());
+    cases.push(Case {
+        name: "edt-squared",
+        run: Box::new(move || {
+            distance_transform_squared_into(mask_ref, &mut sq_ws, &mut sq_field)?;
+            black_box(&sq_field);
             Ok(())
         }),
     });

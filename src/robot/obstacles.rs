@@ -19,7 +19,9 @@
 
 use crate::error::{Error, Result};
 use crate::plane::Plane;
-use crate::robot::distance::{DistanceField, DistanceWorkspace, distance_transform_into};
+use crate::robot::distance::{
+    DistanceField, DistanceWorkspace, distance_transform_into, distance_transform_squared_into,
+};
 use crate::robot::footprint::{Footprint, Point};
 use crate::robot::frames::{Axes, AxesBasis, Heading};
 
@@ -221,7 +223,9 @@ impl MeasureWorkspace {
         Self::default()
     }
 
-    /// The distance field of the last measured mask (for pictures).
+    /// The distance field of the last measured mask (for pictures). Its feature transform
+    /// (`nearest`) is computed for a polygon footprint only, and empty otherwise (see
+    /// [`DistanceField::has_features`]); `squared` is always there.
     pub fn field(&self) -> &DistanceField {
         &self.field
     }
@@ -521,7 +525,15 @@ impl Robot {
                 got: format!("{}x{}", mask.width(), mask.height()),
             });
         }
-        distance_transform_into(mask, &mut ws.edt, &mut ws.field)?;
+        // A point or a circle asks for the nearest obstacle of 1 + N cells (centre, control
+        // points): found from the squared distances by a search on a circle
+        // (`DistanceField::nearest_in`), cheaper than the feature transform of every pixel. A
+        // polygon asks for it at every outline sample, so it takes the feature transform.
+        if matches!(self.footprint, Footprint::Polygon(_)) {
+            distance_transform_into(mask, &mut ws.edt, &mut ws.field)?;
+        } else {
+            distance_transform_squared_into(mask, &mut ws.edt, &mut ws.field)?;
+        }
         let field = &ws.field;
         let cell = self.frame.cell;
         out.units = self.frame.units;
@@ -533,10 +545,9 @@ impl Robot {
 
         // Clearance, nearest point, direction away.
         let found = match &self.footprint {
-            Footprint::Point(c) => nearest_to(field, *c).map(|(f, d)| (*c, f, d, d)),
-            Footprint::Circle { centre, radius } => {
-                nearest_to(field, *centre).map(|(f, d)| (*centre, f, d, (d - radius).max(0.0)))
-            }
+            Footprint::Point(c) => nearest_to(field, mask, *c).map(|(f, d)| (*c, f, d, d)),
+            Footprint::Circle { centre, radius } => nearest_to(field, mask, *centre)
+                .map(|(f, d)| (*centre, f, d, (d - radius).max(0.0))),
             Footprint::Polygon(_) => self.polygon_clearance(mask, field),
         };
         if let Some((from, f, d, clearance)) = found {
@@ -552,7 +563,7 @@ impl Robot {
         out.distances.clear();
         for &q in &self.control {
             out.distances
-                .push(nearest_to(field, q).map(|(_, d)| d * cell));
+                .push(nearest_to(field, mask, q).map(|(_, d)| d * cell));
         }
 
         // The polar scan: the nearest obstacle cell per sector.
@@ -610,7 +621,7 @@ impl Robot {
         }
         let mut best: Option<(Point, Point, f32, f32)> = None;
         for &s in &self.samples {
-            if let Some((f, d)) = nearest_to(field, s)
+            if let Some((f, d)) = nearest_to(field, mask, s)
                 && best.is_none_or(|b| d < b.2)
             {
                 best = Some((s, f, d, d));
@@ -621,12 +632,17 @@ impl Robot {
 }
 
 /// The obstacle nearest to the cell `p` falls in (clamped into the grid) and its distance
-/// from `p` itself.
-fn nearest_to(field: &DistanceField, p: Point) -> Option<(Point, f32)> {
+/// from `p` itself: from the feature transform when the field has it, else found from the
+/// squared distances and the `mask` (the same pixel either way).
+fn nearest_to(field: &DistanceField, mask: &Plane<u8>, p: Point) -> Option<(Point, f32)> {
     let (w, h) = (field.width(), field.height());
     let x = (p.x.round().max(0.0) as usize).min(w.saturating_sub(1));
     let y = (p.y.round().max(0.0) as usize).min(h.saturating_sub(1));
-    let f = field.nearest(x, y)?;
+    let f = if field.has_features() {
+        field.nearest(x, y)?
+    } else {
+        field.nearest_in(mask, x, y)?
+    };
     let f = Point::new(f.x as f32, f.y as f32);
     Some((f, p.distance(f)))
 }
@@ -783,5 +799,45 @@ mod tests {
                 .measure_into(&wrong, &mut MeasureWorkspace::new(), &mut report)
                 .is_err()
         );
+    }
+    #[test]
+    fn circle_reports_equal_those_from_the_feature_transform() {
+        // A circle takes the squared-only transform and finds its nearest points by search:
+        // every nearest point and distance must be those the feature transform names (ties
+        // included: walls at equal distances, a sparse and a dense mask).
+        let mut state = 11u32;
+        let masks = [
+            Plane::from_fn(41, 31, |x, _| u8::from(x == 5 || x == 35) * 255),
+            Plane::from_fn(41, 31, |x, y| {
+                u8::from((x + y) % 9 == 0 && y % 4 == 0) * 255
+            }),
+            Plane::from_fn(41, 31, |_, _| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                u8::from(state >> 24 < 20) * 255
+            }),
+            Plane::new(41, 31),
+        ];
+        for mask in &masks {
+            let full = crate::robot::distance::distance_transform(mask).unwrap();
+            for (cx, cy) in [
+                (20.0, 15.0),
+                (20.4, 15.6),
+                (4.0, 4.0),
+                (36.5, 26.5),
+                (7.5, 22.2),
+            ] {
+                let centre = Point::new(cx, cy);
+                let circle = Footprint::Circle {
+                    centre,
+                    radius: 4.0,
+                };
+                let r = measure(mask, &circle, &RobotOptions::default());
+                let want = nearest_to(&full, mask, centre);
+                assert_eq!(r.nearest, want.map(|(f, _)| f), "centre {centre:?}");
+                for (q, d) in circle.outline_points(16).iter().zip(&r.distances) {
+                    assert_eq!(*d, nearest_to(&full, mask, *q).map(|(_, d)| d));
+                }
+            }
+        }
     }
 }
