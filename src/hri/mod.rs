@@ -328,7 +328,9 @@ impl Hri {
     }
 
     /// The distance field of the last frame that arrived, on the obstacle grid: the image's
-    /// pixels, or the floor grid's cells with [`HriOptions::floor`].
+    /// pixels, or the floor grid's cells with [`HriOptions::floor`]. Its `squared` distances
+    /// are always there; its feature transform (`nearest`) only for a polygon footprint (a
+    /// point or circle robot finds its nearest points without it).
     pub fn distance_field(&self) -> &crate::robot::DistanceField {
         self.obstacle_ws.field()
     }
