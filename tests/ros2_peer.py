@@ -40,6 +40,7 @@ import cyclonedds.idl.types as t
 from cyclonedds.core import Policy, Qos, ReadCondition, SampleState, ViewState, InstanceState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
+from cyclonedds._clayer import ddspy_write
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -68,9 +69,19 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     encoding: str
     is_bigendian: t.uint8
     step: t.uint32
-    # `uint8[] data`: declared as `bytes`, which Cyclone's Python binding serialises as the
-    # same CDR (a uint32 length, then the bytes) in one copy: as a sequence of uint8 it
-    # takes 30 ms a 640x480 frame here, too slow to publish at 30 Hz.
+    data: t.sequence[t.uint8]
+
+
+@dataclass
+class ImageBytes(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
+    """`Image` with `data` as bytes: serialised only (see `Peer.write_image_fast`), never
+    given to a Topic (its XTypes description would not build)."""
+    header: Header
+    height: t.uint32
+    width: t.uint32
+    encoding: str
+    is_bigendian: t.uint8
+    step: t.uint32
     data: bytes
 
 
@@ -342,6 +353,17 @@ class Peer:
     def write(self, topic, message):
         spec, w = self.writers[topic]
         w.write(message)
+
+    def write_image_fast(self, topic, image):
+        """Writes an Image as `write` does, serialised through `ImageBytes` (the same CDR:
+        `uint8[]` and `bytes` are both a uint32 length and the bytes), which Cyclone's
+        binding copies in one go: field by field a 640x480 frame takes 30 ms here, too slow
+        to publish 30 Hz. Only the bench needs it."""
+        spec, w = self.writers[topic]
+        ser = ImageBytes(**{f.name: getattr(image, f.name) for f in fields(Image)}).serialize()
+        ser = ser.ljust((len(ser) + 3) & ~3, b"\0")
+        if ddspy_write(w._ref, ser) < 0:
+            raise RuntimeError(f"write on {topic} failed")
 
     def done(self):
         emit({"done": True, "counts": self.counts, "invalid": self.invalid})
@@ -645,7 +667,7 @@ def cmd_bench(args):
         image = images[k % len(images)]
         image.header.stamp = stamp(args.epoch, k, args.rate)
         published[(image.header.stamp.sec, image.header.stamp.nanosec)] = time.monotonic_ns()
-        peer.write("/camera/image_raw", image)
+        peer.write_image_fast("/camera/image_raw", image)
     end = time.monotonic() + 2
     while time.monotonic() < end:
         note(peer.take(0.05))

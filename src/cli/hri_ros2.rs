@@ -12,7 +12,7 @@ use serde::Serialize;
 use wavegate::hri::FrameInfo;
 use wavegate::plane::Plane;
 use wavegate::ros2::convert;
-use wavegate::ros2::image::grey_into;
+use wavegate::ros2::image::{check, grey_into};
 use wavegate::ros2::msg::{Detection2DArray, Header, Image, LaserScan, WrenchStamped};
 use wavegate::ros2::node::{NodeSettings, Publisher, Qos, RosNode};
 use wavegate::teleop::FrameKind;
@@ -217,41 +217,47 @@ pub(super) fn run_node(
             );
         }
         malformed += drained.malformed.len() as u64;
-        skipped += drained.skipped;
-        received += drained.skipped;
-        let Some(image) = drained.newest else {
+        if drained.messages.is_empty() {
             let now = Instant::now();
             match last_image {
                 Some(at) if until.idle.is_some_and(|d| now - at >= d) => break "idle",
                 None if until.wait.is_some_and(|d| now - started >= d) => break "wait",
                 _ => continue,
             }
-        };
-        received += 1;
+        }
         last_image = Some(Instant::now());
-        let checked = grey_into(&image, &mut grey)
-            .map_err(|r| (r.kind(), r.to_string()))
-            .and_then(|()| match size {
-                Some(s) if s != grey.dims() => Err((
-                    "size-change",
-                    format!(
-                        "a {}x{} image after {}x{} ones: expected one size a stream",
-                        grey.width(),
-                        grey.height(),
-                        s.0,
-                        s.1
-                    ),
-                )),
-                _ => Ok(()),
-            });
-        if let Err((kind, why)) = checked {
-            *refused.entry(kind).or_default() += 1;
-            errln!(
-                "wavegate hri: image {} on {} refused: {why}",
-                received - 1,
-                images.topic()
-            );
-            continue;
+        // Every image is checked (a refusal is reported however busy the loop is); only the
+        // newest good one is answered, the older good ones are skipped.
+        let mut newest = None;
+        for image in drained.messages {
+            received += 1;
+            let fits = check(&image)
+                .map_err(|r| (r.kind(), r.to_string()))
+                .and_then(|()| match size {
+                    Some((w, h)) if (w as u32, h as u32) != (image.width, image.height) => Err((
+                        "size-change",
+                        format!(
+                            "a {}x{} image after {w}x{h} ones: expected one size a stream",
+                            image.width, image.height
+                        ),
+                    )),
+                    _ => Ok(()),
+                });
+            match fits {
+                Ok(()) => skipped += u64::from(newest.replace(image).is_some()),
+                Err((kind, why)) => {
+                    *refused.entry(kind).or_default() += 1;
+                    errln!(
+                        "wavegate hri: image {} on {} refused: {why}",
+                        received - 1,
+                        images.topic()
+                    );
+                }
+            }
+        }
+        let Some(image) = newest else { continue };
+        if let Err(r) = grey_into(&image, &mut grey) {
+            bail!("internal: an image that passed its check was refused: {r}");
         }
         size = Some(grey.dims());
         let info = FrameInfo {

@@ -120,10 +120,14 @@ impl ImageRefusal {
     }
 }
 
-/// The image's grey plane (colour through the same BT.709 luma weights as the file reader;
-/// YUV through its luma bytes), written into `grey` (resized as needed, so a stream of one
-/// size allocates once). The row padding `step` allows is skipped.
-pub fn grey_into(image: &Image, grey: &mut Plane<u8>) -> Result<(), ImageRefusal> {
+/// Whether the image can be read: a known encoding, a size within [`MAX_PIXELS`], a
+/// `step` that holds a row, and exactly `step × height` bytes of data. Cheap: it reads no
+/// pixel.
+pub fn check(image: &Image) -> Result<(), ImageRefusal> {
+    checked_layout(image).map(|_| ())
+}
+
+fn checked_layout(image: &Image) -> Result<Layout, ImageRefusal> {
     let layout = Layout::of(&image.encoding)
         .ok_or_else(|| ImageRefusal::Encoding(image.encoding.clone()))?;
     let (w, h) = (image.width, image.height);
@@ -158,6 +162,15 @@ pub fn grey_into(image: &Image, grey: &mut Plane<u8>) -> Result<(), ImageRefusal
             got: image.data.len(),
         });
     }
+    Ok(layout)
+}
+
+/// The image's grey plane (colour through the same BT.709 luma weights as the file reader;
+/// YUV through its luma bytes), written into `grey` (resized as needed, so a stream of one
+/// size allocates once), after [`check`]. The row padding `step` allows is skipped.
+pub fn grey_into(image: &Image, grey: &mut Plane<u8>) -> Result<(), ImageRefusal> {
+    let layout = checked_layout(image)?;
+    let (w, h) = (image.width, image.height);
     let (w, h, step) = (w as usize, h as usize, image.step as usize);
     grey.reshape(w, h, 0);
     for (y, row) in image.data.chunks_exact(step).take(h).enumerate() {

@@ -278,10 +278,8 @@ pub enum Received<T> {
 /// What [`Subscription::drain`] found.
 #[derive(Debug)]
 pub struct Drained<T> {
-    /// The newest message, if any came.
-    pub newest: Option<T>,
-    /// Older messages passed over.
-    pub skipped: u64,
+    /// The messages, oldest first.
+    pub messages: Vec<T>,
     /// Why each sample that did not decode was refused.
     pub malformed: Vec<String>,
 }
@@ -341,23 +339,18 @@ impl<T: RosMessage + 'static> Subscription<T> {
         (got, skipped)
     }
 
-    /// Everything that has arrived, waiting at most `wait` for the first sample: the
-    /// newest message, how many older ones it passed over, and the samples that did not
-    /// decode. A loop slower than its camera so answers the latest frame rather than
-    /// falling further behind (as the RTP receiver hands over its newest frame).
+    /// Everything that has arrived, oldest first, waiting at most `wait` for the first
+    /// sample, and the samples that did not decode: a loop slower than its camera can check
+    /// them all and answer only the newest.
     pub fn drain(&mut self, wait: Duration) -> Drained<T> {
         let mut drained = Drained {
-            newest: None,
-            skipped: 0,
+            messages: Vec::new(),
             malformed: Vec::new(),
         };
         let mut wait = wait;
         loop {
             match self.next(wait) {
-                Received::Message(m) => {
-                    drained.skipped += u64::from(drained.newest.is_some());
-                    drained.newest = Some(m);
-                }
+                Received::Message(m) => drained.messages.push(m),
                 Received::Malformed(reason) => drained.malformed.push(reason),
                 Received::TimedOut => return drained,
             }
