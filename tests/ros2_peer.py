@@ -30,6 +30,7 @@ import os
 import struct
 import subprocess
 import sys
+import threading
 import time
 import typing
 import zlib
@@ -635,6 +636,11 @@ def cmd_bench(args):
         stdout=subprocess.PIPE, text=True)
     ready = json.loads(node.stdout.readline())
     assert ready.get("message") == "ready", ready
+    # The node's JSON lines are read as they come: a pipe left unread fills at 64 KiB (about
+    # 160 lines) and then blocks the node, which looked like lost images.
+    node_lines = []
+    reader = threading.Thread(target=lambda: node_lines.extend(node.stdout), daemon=True)
+    reader.start()
     peer = Peer(args.domain, echo=False)
     for name, type_name, reliable in [("/wavegate/scan", "sensor_msgs/LaserScan", False),
                                       ("/wavegate/force", "geometry_msgs/WrenchStamped", True),
@@ -672,8 +678,9 @@ def cmd_bench(args):
     while time.monotonic() < end:
         note(peer.take(0.05))
     node.send_signal(2)  # SIGINT: the node prints its summary
-    out, _ = node.communicate(timeout=30)
-    lines = [json.loads(line) for line in out.splitlines()]
+    node.wait(timeout=30)
+    reader.join(timeout=30)
+    lines = [json.loads(line) for line in node_lines]
     summary = lines[-1]
     steps = [line["ms"] for line in lines if "ms" in line and "frame" in line]
     # The i-th force answers the i-th stepped image: its stamp names the image.
