@@ -13,7 +13,9 @@ A topic is given as NAME:TYPE[:QOS], e.g. `/wavegate/scan:sensor_msgs/LaserScan`
 `/cmd_vel:Twist:reliable`; QOS is `best-effort` or `reliable` (default: best-effort for
 sensor_msgs types, as ROS's sensor-data profile; reliable otherwise).
 
-Run it inside a private network namespace (discovery multicasts on every interface):
+Run it inside a private network namespace (discovery multicasts on every interface); the
+peer also binds Cyclone to the loopback interface only (LOOPBACK_ONLY below), and the
+tests start wavegate with --ros-localhost-only, so nothing would leave even outside one:
     unshare --net sh -c 'ip link set lo up && ip link set lo multicast on &&
         ip route add 224.0.0.0/4 dev lo && exec python3 tests/ros2_peer.py listen ...'
 
@@ -292,10 +294,16 @@ def qos(spec, depth):
     return Qos(reliability, Policy.Durability.Volatile, Policy.History.KeepLast(depth))
 
 
+# Cyclone on the loopback interface only (as ROS_LOCALHOST_ONLY=1 does for rmw_cyclonedds).
+LOOPBACK_ONLY = ('<CycloneDDS><Domain id="any"><General><Interfaces>'
+                 '<NetworkInterface name="lo"/></Interfaces></General></Domain></CycloneDDS>')
+
+
 class Peer:
     """One DDS participant with readers and writers on ROS topics."""
 
     def __init__(self, domain, echo=True):
+        os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_ONLY)
         self.dp = DomainParticipant(domain)
         self.echo = echo  # print each sample taken
         self.topics = {}
@@ -631,7 +639,7 @@ def cmd_bench(args):
     frames = load_frames(args.frames, args.size, args.limit)
     w, h, _ = frames[0]
     node = subprocess.Popen(
-        [args.wavegate, "--json", "hri", "--ros2", "--robot", args.robot, "--heading", str(args.heading),
+        [args.wavegate, "--json", "hri", "--ros2", "--ros-localhost-only", "--robot", args.robot, "--heading", str(args.heading),
          "--fps", str(args.rate), "--idle", "3000"],
         stdout=subprocess.PIPE, text=True)
     ready = json.loads(node.stdout.readline())

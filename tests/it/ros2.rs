@@ -679,7 +679,7 @@ fn node(name: &str) -> RosNode {
     RosNode::new(&NodeSettings {
         name: name.into(),
         domain_id: 0,
-        localhost_only: false,
+        localhost_only: true,
     })
     .expect("a ROS 2 node")
 }
@@ -958,7 +958,7 @@ struct NodeRun {
 /// scan and force read in the same participant) with `peer_extra` options.
 fn run_hri_node(peer_extra: &[&str]) -> NodeRun {
     let mut node = Command::new(env!("CARGO_BIN_EXE_wavegate"))
-        .args(["--json", "hri", "--ros2"])
+        .args(["--json", "hri", "--ros2", "--ros-localhost-only"])
         .args(ROBOT)
         .args(["--fps", "30", "--count", "8", "--idle", "60000"])
         .stdout(Stdio::piped())
@@ -1172,7 +1172,7 @@ fn hri_node_answers_each_image_as_hri_frames_does() {
         assert_eq!(r["schema_version"], "1", "{r}");
         assert_eq!(r["node"], "wavegate_hri", "{r}");
         assert_eq!(r["domain_id"], "0", "{r}");
-        assert_eq!(r["localhost_only"], "false", "{r}");
+        assert_eq!(r["localhost_only"], "true", "{r}");
         assert_eq!(
             r["subscribed"],
             serde_json::json!([{"topic": "/camera/image_raw", "type": "sensor_msgs/Image",
@@ -1296,6 +1296,7 @@ fn station_close_cycles(cycles: usize) -> Vec<f64> {
         "--deadline",
         "100",
         "--ros2",
+        "--ros-localhost-only",
     ]);
     let mut peer = Peer::start(&[
         "listen",
