@@ -295,15 +295,18 @@ pub(super) fn check_window(window: usize, votes: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The checkpoint `hri` and `station` decide with: the gallery opened with its key, the
-/// audit log (in the gallery unless given) written on changes of the smoothed answer
-/// only, faces searched from `min_face` pixels.
+/// The checkpoint `hri` and `station` decide with, when a gallery is given: the gallery
+/// opened with its key, the audit log (in the gallery unless given) written on changes of
+/// the smoothed answer only, faces searched from `min_face` pixels. `None` without one.
 pub(super) fn checkpoint_from_args(
-    gallery: &Path,
+    gallery: Option<&Path>,
     key_file: Option<&Path>,
     audit: Option<&Path>,
     min_face: Option<u32>,
-) -> anyhow::Result<Checkpoint> {
+) -> anyhow::Result<Option<Checkpoint>> {
+    let Some(gallery) = gallery else {
+        return Ok(None);
+    };
     let key = resolve_key(key_file, gallery)?;
     let gallery = Gallery::open(gallery, &key)?;
     let mut options = CheckpointOptions {
@@ -317,37 +320,46 @@ pub(super) fn checkpoint_from_args(
         }
         options.pipeline.detect.min_face = min_face;
     }
-    Ok(Checkpoint::new(gallery, options)?)
+    Ok(Some(Checkpoint::new(gallery, options)?))
+}
+
+/// The HRI loop's options both `hri` and `station` set: the frame rate, the robot's
+/// heading and the identity's smoothing window.
+pub(super) fn hri_options(
+    fps: f32,
+    heading: Option<wavegate::robot::Heading>,
+    window: usize,
+    votes: usize,
+) -> HriOptions {
+    let mut options = HriOptions {
+        frame_interval: 1.0 / fps,
+        ..HriOptions::default()
+    };
+    options.obstacles.robot.heading = heading;
+    options.identity.window = window;
+    options.identity.min_votes = votes;
+    options
 }
 
 pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     let footprint = check(&args)?;
-    let checkpoint = match &args.gallery {
-        Some(dir) => Some(checkpoint_from_args(
-            dir,
-            args.key_file.as_deref(),
-            args.audit.as_deref(),
-            args.min_face,
-        )?),
-        None => None,
-    };
+    let checkpoint = checkpoint_from_args(
+        args.gallery.as_deref(),
+        args.key_file.as_deref(),
+        args.audit.as_deref(),
+        args.min_face,
+    )?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
     let fps = args.fps.unwrap_or(30.0);
-    let mut hri_options = HriOptions {
-        frame_interval: 1.0 / fps,
-        ..HriOptions::default()
-    };
-    hri_options.obstacles.robot.heading = args.robot.heading()?;
+    let mut hri_options = hri_options(fps, args.robot.heading()?, args.window, args.votes);
     hri_options.floor = args.floor.spec()?;
     if hri_options.floor.is_some() {
         // The influence distance in metres rather than pixels: 1 m, full scale at 25 cm.
         let law = hri_options.obstacles.force.law;
         hri_options.obstacles.force = wavegate::robot::ForceOptions::for_influence(law, 1.0);
     }
-    hri_options.identity.window = args.window;
-    hri_options.identity.min_votes = args.votes;
     let mut run = Run {
         checkpoint,
         hri: None,

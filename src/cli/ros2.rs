@@ -140,7 +140,7 @@ pub struct StationNode {
 }
 
 impl Ros2Args {
-    /// The checks that need no network; `needs_heading` is whether the heading was given.
+    /// The checks that need no network; `heading_given` is whether --heading was given.
     pub fn check(&self, heading_given: bool) -> anyhow::Result<()> {
         if !self.ros2 {
             return Ok(());

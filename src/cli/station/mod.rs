@@ -28,7 +28,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use wavegate::SCHEMA_VERSION;
 use wavegate::hri::link::LinkGuard;
-use wavegate::hri::{FrameInfo, Hri, HriOptions};
+use wavegate::hri::{FrameInfo, Hri};
 use wavegate::plane::Plane;
 use wavegate::predict::{Predictor, WaveletOptions, WaveletPredictor};
 use wavegate::station::command::{CommandDatagram, CommandReason, OperatorInput};
@@ -388,23 +388,14 @@ pub fn run(args: Args, json: bool) -> anyhow::Result<ExitCode> {
     check(&args)?;
     let footprint = args.robot.footprint()?;
     let heading = args.robot.heading()?;
-    let checkpoint = match &args.gallery {
-        Some(dir) => Some(super::hri::checkpoint_from_args(
-            dir,
-            args.key_file.as_deref(),
-            args.audit.as_deref(),
-            args.min_face,
-        )?),
-        None => None,
-    };
+    let checkpoint = super::hri::checkpoint_from_args(
+        args.gallery.as_deref(),
+        args.key_file.as_deref(),
+        args.audit.as_deref(),
+        args.min_face,
+    )?;
     let fps = args.fps.unwrap_or(30.0);
-    let mut hri_options = HriOptions {
-        frame_interval: 1.0 / fps,
-        ..HriOptions::default()
-    };
-    hri_options.obstacles.robot.heading = heading;
-    hri_options.identity.window = args.window;
-    hri_options.identity.min_votes = args.votes;
+    let hri_options = super::hri::hri_options(fps, heading, args.window, args.votes);
     let gate = CommandGate::new(GateOptions {
         input_timeout: Duration::from_millis(args.input_timeout),
         link_timeout: Duration::from_millis(args.link_timeout),
